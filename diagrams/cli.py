@@ -1,0 +1,62 @@
+"""The `mlicut` command line.
+
+Each sub-command lives in `diagrams/commands/<name>.py` and exposes ``add_arguments(parser)``
+and ``run(args) -> int``. Command modules import pydrake only inside ``run``, so building
+the parser is cheap and `mlicut replay` (pure numpy) never pays for importing Drake.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from monitor.errors import InputError
+
+# name -> one-line help; the module diagrams.commands.<name> implements it.
+COMMANDS: dict[str, str] = {
+    "simulate": "simulate a full teleoperated cut (default scenario without arguments)",
+    "replay": "run the Task Monitor on a recorded force trace (CSV)",
+    "evaluate": "run a campaign of simulated trials and score the monitor (Tables III-V)",
+    "tune": "sweep monitor parameters over a campaign's logs, report the FP-FN trade-off",
+    "bench": "benchmarks: monitor, simulate, campaign",
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every sub-command registered."""
+    parser = argparse.ArgumentParser(
+        prog="mlicut",
+        description="Teleoperated MLI tape cutting with an on-board Task Monitor (Drake).",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, help_text in COMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        module = importlib.import_module(f"diagrams.commands.{name}")
+        module.add_arguments(p)
+        p.set_defaults(_module=module)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the `mlicut` console script; returns the process exit code."""
+    argv = sys.argv[1:] if argv is None else argv
+    if not argv:
+        argv = ["simulate"]  # the main job: a default simulated cut
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    try:
+        return int(args._module.run(args) or 0)
+    except InputError as e:
+        print(f"mlicut: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("mlicut: interrupted; files written so far are kept", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,5 @@
+"""Test-wide settings: headless plotting."""
+
+import os
+
+os.environ.setdefault("MPLBACKEND", "Agg")
