@@ -1,0 +1,163 @@
+"""`mlicut simulate`: one full teleoperated cut (or two, with --compare)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--scenario", default="default",
+                   help="a name in models/scenarios/ or a path to a scenario TOML file "
+                        "(default: %(default)s)")
+    p.add_argument("--out", type=Path, default=None,
+                   help="run folder (default: a fresh runs/<scenario>-<time>/)")
+    p.add_argument("--no-monitor", action="store_true",
+                   help="fly without the Task Monitor: only the ground operator stops the cut")
+    p.add_argument("--compare", action="store_true",
+                   help="run with and without the monitor and compare travel and peak force")
+    p.add_argument("--live", action="store_true",
+                   help="real-time pace, print the Meshcat URL, tuning sliders and resume button")
+    p.add_argument("--duration", type=float, default=None, help="simulated seconds")
+    p.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
+    p.add_argument("--estimator", choices=("paper", "kalman"), default=None,
+                   help="monitor estimator (default: the scenario's, else paper)")
+    p.add_argument("--params", type=Path, default=None,
+                   help="monitor parameters TOML (as written by `mlicut tune`)")
+    p.add_argument("--no-record", action="store_true",
+                   help="skip the Meshcat recording (no replay.html); faster")
+
+
+def resolve_scenario(args: argparse.Namespace):
+    """The scenario of the command line, with its overrides applied."""
+    from diagrams.scenario import load_scenario
+    from monitor import MonitorParams
+    from monitor.errors import InputError
+
+    scenario = load_scenario(args.scenario)
+    if args.duration is not None:
+        if not args.duration > 0:
+            raise InputError("must be > 0", field="--duration")
+        scenario = scenario.with_duration(args.duration)
+    if args.seed is not None:
+        scenario = replace(scenario, seed=args.seed)
+    overrides = dict(scenario.monitor)
+    if args.params is not None:
+        overrides.update(MonitorParams.from_toml(args.params).to_dict())
+    if args.estimator is not None:
+        overrides["estimator"] = args.estimator
+    return replace(scenario, monitor=overrides)
+
+
+def default_out_dir(name: str) -> Path:
+    """runs/<name>-<YYYYmmdd-HHMMSS>, made unique if it exists."""
+    base = Path("runs") / f"{name}-{time.strftime('%Y%m%d-%H%M%S')}"
+    out, k = base, 1
+    while out.exists():
+        k += 1
+        out = base.with_name(f"{base.name}-{k}")
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    from diagrams.simulate import print_progress, run_cut
+
+    scenario = resolve_scenario(args)
+    out = args.out or default_out_dir(scenario.name)
+    record = not args.no_record
+    if args.compare:
+        results = {}
+        for label, enabled in (("monitor", True), ("no_monitor", False)):
+            print(f"[{label}] {scenario.name}: simulating {scenario.duration:.1f} s",
+                  file=sys.stderr)
+            results[label] = run_cut(scenario, out / label, monitor_enabled=enabled,
+                                     record=record, progress=print_progress(f"[{label}] "))
+        table = compare_table(results["monitor"].summary, results["no_monitor"].summary)
+        (out / "compare.json").write_text(json.dumps(table, indent=2) + "\n")
+        for label, r in results.items():
+            print_summary(r.summary, r.out_dir, heading=label)
+        print_compare(table)
+        print(f"wrote {out}/")
+        return 0
+    enabled = not args.no_monitor
+    print(f"{scenario.name}: simulating {scenario.duration:.1f} s "
+          f"({'monitor on' if enabled else 'monitor OFF'}) into {out}/", file=sys.stderr)
+    result = run_cut(scenario, out, monitor_enabled=enabled, live=args.live, record=record,
+                     progress=print_progress())
+    print_summary(result.summary, out)
+    return 0
+
+
+def print_summary(summary: dict[str, Any], out: Path, heading: str = "") -> None:
+    """A short human summary of one run."""
+    from monitor.scoring import format_table
+
+    s = summary
+    head = f"== {heading} " if heading else "== "
+    print(f"{head}{s['scenario']} seed {s['seed']}: {s['simulated_time_s']:.1f} s simulated in "
+          f"{s['wall_time_s']:.1f} s ({s['real_time_factor']:.1f}x real time); "
+          f"cut {1000 * s['cut_progress_m']:.0f} mm")
+    for a in s["aborts"]:
+        stop = ("no stop" if a["stop_delay_s"] is None
+                else f"cutter stopped {1000 * a['stop_delay_s']:.0f} ms later")
+        print(f"  abort at {a['t']:.2f} s ({_condition_name(a['condition'])}), {stop}")
+    for a in s["anomalies"]:
+        stop = "-" if a["stop_delay_s"] is None else f"{a['stop_delay_s']:.2f} s"
+        print(f"  {a['kind']:<9} onset {a['onset']:6.2f} s: travel after onset "
+              f"{1000 * a['travel_after_onset_m']:5.1f} mm, peak F_t "
+              f"{a['peak_force_after_onset_N']:5.2f} N, stopped after {stop}")
+    print(format_table(_score_from_dict(s["score"])))
+    print(f"  files: {out}/log.csv summary.json report.png"
+          + (" replay.html" if (Path(out) / "replay.html").exists() else ""))
+
+
+def _condition_name(code: int) -> str:
+    from monitor import Condition
+
+    return Condition(int(code)).name
+
+
+def _score_from_dict(d: dict[str, Any]):
+    from monitor.scoring import Score
+
+    return Score.from_dict(d)
+
+
+def compare_table(on: dict[str, Any], off: dict[str, Any]) -> list[dict[str, Any]]:
+    """Per anomaly onset: travel and peak force after onset, monitor on versus off."""
+    rows = []
+    off_by_onset = {(a["kind"], a["onset"]): a for a in off["anomalies"]}
+    for a in on["anomalies"]:
+        b = off_by_onset.get((a["kind"], a["onset"]))
+        rows.append({
+            "kind": a["kind"], "onset": a["onset"],
+            "travel_mm_monitor": round(1000 * a["travel_after_onset_m"], 2),
+            "travel_mm_no_monitor": None if b is None
+            else round(1000 * b["travel_after_onset_m"], 2),
+            "peak_force_N_monitor": round(a["peak_force_after_onset_N"], 3),
+            "peak_force_N_no_monitor": None if b is None
+            else round(b["peak_force_after_onset_N"], 3),
+            "stop_delay_s_monitor": a["stop_delay_s"],
+            "stop_delay_s_no_monitor": None if b is None else b["stop_delay_s"],
+        })
+    return rows
+
+
+def print_compare(rows: list[dict[str, Any]]) -> None:
+    """The side-by-side table of --compare."""
+    print("after each onset:          travel (mm)          peak F_t (N)        stop after (s)")
+    print("kind       onset (s)   monitor  no monitor   monitor  no monitor  monitor  no monitor")
+
+    def f(x, fmt):
+        return "-" if x is None else format(x, fmt)
+
+    for r in rows:
+        print(f"{r['kind']:<10} {r['onset']:8.2f}  {f(r['travel_mm_monitor'], '8.1f')}  "
+              f"{f(r['travel_mm_no_monitor'], '10.1f')}  {f(r['peak_force_N_monitor'], '8.2f')}"
+              f"  {f(r['peak_force_N_no_monitor'], '10.2f')}  "
+              f"{f(r['stop_delay_s_monitor'], '7.2f')}  {f(r['stop_delay_s_no_monitor'], '10.2f')}")

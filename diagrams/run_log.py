@@ -1,0 +1,170 @@
+"""The per-sample log of a simulated cut and the summary computed from it (no Drake here).
+
+`log.csv` is written in chunks while the simulation runs, so a run that fails halfway keeps
+every row it had simulated. Its columns `t, f_t, f_n, speed` are the monitor's inputs as
+the robot measured them, so `mlicut replay DIR/log.csv` replays a simulated cut through the
+monitor exactly like a hardware trace.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from monitor.scoring import Label, events_from_conditions, score
+from systems.signals import ANOMALY_NAMES
+
+# Column groups, in order; the builder's loggers produce them in this layout.
+TIP_COLUMNS = ("s", "y", "z", "s_dot", "y_dot", "z_dot")  # blade tip, seam frame (m, m/s)
+TRUE_FORCE_COLUMNS = ("f_x_true", "f_y_true", "f_z_true")  # on the blade, frame T (N)
+MONITOR_COLUMNS = ("condition", "abort", "f_t", "f_n", "f_t_hat", "residual", "mu_hat",
+                   "fc_hat", "slope", "updated", "reason", "speed")
+EXTRA_COLUMNS = ("truth_kind", "truth_mechanism", "cut_progress", "gate_latched",
+                 "operator_phase", "uplink_outage")
+COLUMNS = ("t",) + TIP_COLUMNS + TRUE_FORCE_COLUMNS + MONITOR_COLUMNS + EXTRA_COLUMNS
+INTEGER_COLUMNS = frozenset({"condition", "abort", "updated", "reason", "truth_kind",
+                             "truth_mechanism", "gate_latched", "operator_phase",
+                             "uplink_outage"})
+
+
+class LogWriter:
+    """Appends rows of COLUMNS to a CSV file, flushing after every chunk."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = Path(path)
+        self._file = self.path.open("w", newline="")
+        self._csv = csv.writer(self._file)
+        self._csv.writerow(COLUMNS)
+        self._file.flush()
+        self.rows = 0
+
+    def append(self, block: np.ndarray) -> None:
+        """Write rows of a (n, len(COLUMNS)) array."""
+        integer = [c in INTEGER_COLUMNS for c in COLUMNS]
+        for row in block:
+            self._csv.writerow(
+                [str(int(round(v))) if is_int else f"{v:.6g}" for v, is_int in
+                 zip(row.tolist(), integer, strict=True)])
+        self._file.flush()
+        self.rows += len(block)
+
+    def close(self) -> None:
+        self._file.close()
+
+
+def runs(t: np.ndarray, codes: np.ndarray) -> list[tuple[int, float, float]]:
+    """Maximal runs of equal non-zero codes: (code, start time, end time) in s."""
+    out: list[tuple[int, float, float]] = []
+    if len(t) == 0:
+        return out
+    codes = np.asarray(codes).astype(int)
+    change = np.flatnonzero(np.diff(codes)) + 1
+    starts = np.concatenate(([0], change))
+    ends = np.concatenate((change, [len(codes)]))
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    for a, b in zip(starts, ends, strict=True):
+        if codes[a] != 0:
+            out.append((int(codes[a]), float(t[a]), float(t[b - 1] + dt)))
+    return out
+
+
+def labels_from_truth(t: np.ndarray, truth_kind: np.ndarray) -> list[Label]:
+    """The ground-truth anomalies of a run as scoring labels (the simulation's 'video')."""
+    return [Label(ANOMALY_NAMES[k], start, end) for k, start, end in runs(t, truth_kind)]
+
+
+def first_stop_after(t: np.ndarray, speed: np.ndarray, t0: float, *, threshold: float = 1e-3,
+                     hold: float = 0.1) -> float | None:
+    """First time ≥ t0 from which |speed| stays below `threshold` (m/s) for `hold` s."""
+    i0 = int(np.searchsorted(t, t0))
+    below = np.abs(speed[i0:]) < threshold
+    run_start = None
+    for k, b in enumerate(below):
+        if b:
+            if run_start is None:
+                run_start = k
+            if t[i0 + k] - t[i0 + run_start] >= hold:
+                return float(t[i0 + run_start])
+        else:
+            run_start = None
+    return None
+
+
+def anomaly_outcomes(log: dict[str, np.ndarray], labels: Sequence[Label], *,
+                     horizon: float) -> list[dict[str, Any]]:
+    """Per labeled anomaly: cutter travel along the seam (m) and peak true cutting force (N)
+    from its onset over `horizon` s (long enough for the ground's stop to arrive), and when
+    the blade stopped."""
+    t, s = log["t"], log["s"]
+    f_t_true = -log["f_x_true"]
+    out = []
+    for lab in labels:
+        i0 = int(np.searchsorted(t, lab.start))
+        i1 = int(np.searchsorted(t, lab.start + horizon))
+        if i0 >= len(t):
+            continue
+        seg = slice(i0, max(i1, i0 + 1))
+        stop = first_stop_after(t, log["s_dot"], lab.start)
+        out.append({
+            "kind": lab.kind,
+            "onset": round(lab.start, 4),
+            "end": round(lab.end, 4),
+            "travel_after_onset_m": float(np.max(s[seg]) - s[i0]),
+            "peak_force_after_onset_N": float(np.max(f_t_true[seg])),
+            "stopped_at": stop,
+            "stop_delay_s": None if stop is None else round(stop - lab.start, 4),
+        })
+    return out
+
+
+def summarize(log: dict[str, np.ndarray], *, horizon: float) -> dict[str, Any]:
+    """Labels, detections, score, abort timing and per-anomaly outcomes of one run."""
+    t = log["t"]
+    labels = labels_from_truth(t, log["truth_kind"])
+    events = events_from_conditions(t, log["condition"].astype(int))
+    sc = score(events, labels)
+    abort_rises = np.flatnonzero(np.diff(np.concatenate(([0.0], log["abort"]))) > 0.5)
+    aborts = []
+    for i in abort_rises:
+        t_abort = float(t[i])
+        stop = first_stop_after(t, log["s_dot"], t_abort)
+        aborts.append({"t": t_abort, "condition": int(log["condition"][i]),
+                       "stopped_at": stop,
+                       "stop_delay_s": None if stop is None else round(stop - t_abort, 4)})
+    return {
+        "labeled_anomalies": [{"kind": lab.kind, "start": lab.start, "end": lab.end}
+                              for lab in labels],
+        "detections": [e.to_dict() for e in events],
+        "score": sc.to_dict(),
+        "aborts": aborts,
+        "first_abort_time": aborts[0]["t"] if aborts else None,
+        "anomalies": anomaly_outcomes(log, labels, horizon=horizon),
+        "cut_progress_m": float(log["cut_progress"][-1]) if len(t) else 0.0,
+        "samples": int(len(t)),
+    }
+
+
+def read_log(path: Path) -> dict[str, np.ndarray]:
+    """Columns of a log.csv as float arrays."""
+    with Path(path).open(newline="") as f:
+        reader = csv.reader(f)
+        header = next(reader)
+        rows = [[float(x) for x in row] for row in reader if row]
+    data = np.array(rows, dtype=float).reshape(-1, len(header))
+    return {name: data[:, i] for i, name in enumerate(header)}
+
+
+def json_safe(x: Any) -> Any:
+    """Replace NaN/inf floats by None, recursively, for strict JSON."""
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    if isinstance(x, dict):
+        return {k: json_safe(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [json_safe(v) for v in x]
+    return x

@@ -1,0 +1,170 @@
+"""The on-board Task Monitor as a Drake system: `monitor.TaskMonitor` sampled at 100 Hz."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem
+
+from monitor import MonitorParams, TaskMonitor
+
+# Layout of the `monitor_output` port (and of the discrete state group behind it).
+OUT_CONDITION = 0  # monitor.Condition code
+OUT_ABORT = 1  # 1.0 while latched
+OUT_F_T = 2  # measured cutting force (N, + opposing motion)
+OUT_F_N = 3  # measured normal force (N, + compression)
+OUT_F_T_HAT = 4  # predicted cutting force (N)
+OUT_RESIDUAL = 5  # F_t - F̂_t (N)
+OUT_MU = 6  # μ̂_k
+OUT_FC = 7  # F̂_c (N)
+OUT_SLOPE = 8  # observability slope a of F_n = a·t + b (N/s)
+OUT_UPDATED = 9  # 1.0 when the estimator updated on this sample
+OUT_REASON = 10  # monitor.Reason code
+OUT_SPEED = 11  # cutter speed used (m/s)
+OUT_SIZE = 12
+OUT_NAMES = ("condition", "abort", "f_t", "f_n", "f_t_hat", "residual", "mu_hat", "fc_hat",
+             "slope", "updated", "reason", "speed")
+
+# Layout of the optional `params_override` input (the live tuning sliders).
+TUNABLE = ("obstruction_threshold", "tearing_threshold", "sliding_threshold",
+           "observability_threshold", "window", "lambda_mu", "lambda_fc")
+
+
+class TaskMonitorSystem(LeafSystem):
+    """Runs the Task Monitor's per-sample step every `period` seconds.
+
+    .. pydrake_system::
+
+        name: TaskMonitorSystem
+        input_ports:
+        - cutter_wrench_measured
+        - cutter_speed
+        - in_contact (optional)
+        - reset_count (optional)
+        - params_override (optional)
+        output_ports:
+        - abort
+        - condition
+        - monitor_output
+
+    - cutter_wrench_measured: 3, force on the blade measured by the F/T sensor, expressed
+      in the blade-tip frame T (N). F_t = -f_x (along the cut, + opposing motion),
+      F_n = +f_z (+ compression, - tension).
+    - cutter_speed: 1 or more; the first entry is the blade speed along the cut (m/s); its
+      absolute value is compared with the motion threshold.
+    - in_contact: 1, contact flag (> 0.5 = in contact). Unconnected: |F_n| > contact
+      threshold decides.
+    - reset_count: 1, a counter from the ground (the resume counter of the uplink); each
+      increase clears the latched abort.
+    - params_override: 7, live values of `TUNABLE` (thresholds N, N/s; window samples;
+      forgetting factors). Unconnected: the construction parameters stay. Invalid values
+      are ignored and the last valid set kept (a slider must not crash the robot).
+    - abort: 1, 1.0 while the abort is latched (a FAULT also asserts it).
+    - condition: 1, monitor.Condition code (0 NORMAL, 1 BUNCHING, 2 TEARING, 3 SLIDING,
+      4 FAULT).
+    - monitor_output: OUT_SIZE, every per-sample output (see OUT_* in this module).
+
+    All outputs are state output ports: readers cost no Python callback.
+    """
+
+    def __init__(self, params: MonitorParams | None = None, *, period: float = 0.01) -> None:
+        super().__init__()
+        params = params or MonitorParams()
+        self._period = float(period)
+        self._wrench_port = self.DeclareVectorInputPort("cutter_wrench_measured", 3)
+        self._speed_port = self.DeclareVectorInputPort("cutter_speed", 1)
+        self._contact_port = self.DeclareVectorInputPort("in_contact", 1)
+        self._reset_port = self.DeclareVectorInputPort("reset_count", 1)
+        self._params_port = self.DeclareVectorInputPort("params_override", len(TUNABLE))
+        # The monitor object (estimator, window, latch) and the last reset count seen.
+        self._monitor_index = self.DeclareAbstractState(
+            AbstractValue.Make(TaskMonitor(params)))
+        self._reset_seen_index = self.DeclareAbstractState(AbstractValue.Make(0.0))
+        initial = np.zeros(OUT_SIZE)
+        initial[OUT_MU] = params.mu0
+        initial[OUT_FC] = params.fc0
+        self._out_index = self.DeclareDiscreteState(initial)
+        self._abort_index = self.DeclareDiscreteState(1)
+        self._condition_index = self.DeclareDiscreteState(1)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(self._period, 0.0, self._update)
+        self._abort_port = self.DeclareStateOutputPort("abort", self._abort_index)
+        self._condition_port = self.DeclareStateOutputPort("condition", self._condition_index)
+        self._output_port = self.DeclareStateOutputPort("monitor_output", self._out_index)
+
+    # Port accessors.
+    def get_cutter_wrench_measured_input_port(self):
+        return self._wrench_port
+
+    def get_cutter_speed_input_port(self):
+        return self._speed_port
+
+    def get_in_contact_input_port(self):
+        return self._contact_port
+
+    def get_reset_count_input_port(self):
+        return self._reset_port
+
+    def get_params_override_input_port(self):
+        return self._params_port
+
+    def get_abort_output_port(self):
+        return self._abort_port
+
+    def get_condition_output_port(self):
+        return self._condition_port
+
+    def get_monitor_output_port(self):
+        return self._output_port
+
+    @property
+    def period(self) -> float:
+        """Sampling period of the monitor (s)."""
+        return self._period
+
+    def _update(self, context, state) -> None:
+        monitor: TaskMonitor = state.get_mutable_abstract_state(self._monitor_index).get_value()
+        if self._reset_port.HasValue(context):
+            count = float(self._reset_port.Eval(context)[0])
+            seen = state.get_mutable_abstract_state(self._reset_seen_index)
+            if count > seen.get_value():
+                seen.set_value(count)
+                monitor.reset()
+        if self._params_port.HasValue(context):
+            self._apply_overrides(monitor, self._params_port.Eval(context))
+        f = self._wrench_port.Eval(context)
+        speed = abs(float(self._speed_port.Eval(context)[0]))
+        in_contact = None
+        if self._contact_port.HasValue(context):
+            in_contact = bool(self._contact_port.Eval(context)[0] > 0.5)
+        f_t, f_n = -float(f[0]), float(f[2])
+        out = monitor.step(context.get_time(), f_t, f_n, speed, in_contact)
+        values = (float(out.condition), 1.0 if out.abort else 0.0, f_t, f_n, out.f_t_hat,
+                  out.residual, out.mu_hat, out.fc_hat, out.slope,
+                  1.0 if out.updated else 0.0, float(out.reason), speed)
+        state.get_mutable_discrete_state(self._out_index).set_value(values)
+        state.get_mutable_discrete_state(self._abort_index).set_value([values[OUT_ABORT]])
+        state.get_mutable_discrete_state(self._condition_index).set_value(
+            [values[OUT_CONDITION]])
+
+    @staticmethod
+    def _apply_overrides(monitor: TaskMonitor, values: np.ndarray) -> None:
+        current = monitor.params
+        changes = {}
+        for name, v in zip(TUNABLE, values, strict=True):
+            v = float(v)
+            if not math.isfinite(v):
+                continue
+            if name == "window":
+                v = int(round(v))
+            if getattr(current, name) != v:
+                changes[name] = v
+        if not changes:
+            return
+        try:
+            new = current.replace(**changes)
+        except ValueError:
+            return  # keep the last valid set; see the port documentation
+        monitor.set_params(new)
+
