@@ -213,9 +213,7 @@ class TeleopChannel(LeafSystem):
             self._calc_packet_age,
             prerequisites_of_calc={self.time_ticket(), self.xd_ticket()},
         )
-        self._seq_out = self.DeclareStateOutputPort(
-            "sequence", DiscreteStateIndex(self._seq_index)
-        )
+        self._seq_out = self.DeclareStateOutputPort("sequence", DiscreteStateIndex(self._seq_index))
         self.DeclarePeriodicUnrestrictedUpdateEvent(self._period, 0.0, self._on_tick)
 
     # --- Accessors ---------------------------------------------------------------------------
