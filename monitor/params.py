@@ -1,0 +1,183 @@
+"""Tunable parameters of the Task Monitor (the paper's Table II plus the values it leaves open).
+
+Defaults are Table II of the paper. Values the paper does not give, fixed by issue 2:
+``contact_threshold`` 0.5 N on |F_n| (used only when the caller gives no contact flag),
+the initial estimate mu = 0.56, F_c = 4.0 N (the prior offline values the paper cites from
+its reference [3]) and the initial covariance ``p0 * I`` with p0 = 1.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from monitor.errors import InputError
+
+ESTIMATORS = ("paper", "kalman")
+
+
+@dataclass(frozen=True)
+class MonitorParams:
+    """Task Monitor parameters. Units SI; forces in N, times in s, speeds in m/s.
+
+    Attributes:
+        obstruction_threshold: residual F_t - F̂_t above which BUNCHING is reported (N).
+        tearing_threshold: residual below minus this, with F_n < 0, is TEARING (N).
+        sliding_threshold: residual below minus this, with F_n > 0, is SLIDING (N).
+        observability_threshold: the estimator runs only while |a| >= this, a being the
+            slope of the line fitted to F_n over the window, eq. (6) (N/s).
+        window: number of samples in the moving-window line fit (samples, integer >= 3).
+        motion_threshold: below this cutter speed the cutter is "not moving" (m/s).
+        lambda_mu: forgetting factor of mu in eq. (5), in (0, 1].
+        lambda_fc: forgetting factor of F_c in eq. (5), in (0, 1].
+        contact_threshold: |F_n| >= this counts as contact when no contact flag is given (N).
+        mu0: initial estimate of the kinetic friction coefficient (dimensionless).
+        fc0: initial estimate of the cutting force (N).
+        p0: initial covariance is p0 * identity (mixed units: 1 for mu, N^2 for F_c).
+        estimator: "paper" (eqs. (3)-(5)) or "kalman" (bounded random-walk Kalman filter).
+        kalman_r: measurement-noise variance R of the kalman estimator (N^2). 1.0 matches
+            the "+ 1" of eq. (3).
+        kalman_q_mu: random-walk variance of mu per sample; None derives it from lambda_mu
+            (see :attr:`kalman_q`).
+        kalman_q_fc: random-walk variance of F_c per sample (N^2); None derives it from
+            lambda_fc.
+        kalman_fn_ref: typical |F_n| used to derive kalman_q_mu (N).
+        kalman_p_max: ceiling on each diagonal entry of the kalman covariance; the random
+            walk stops inflating an entry at this value, which keeps P bounded when the
+            input is not exciting (same mixed units as p0).
+    """
+
+    obstruction_threshold: float = 1.8
+    tearing_threshold: float = 1.8
+    sliding_threshold: float = 1.8
+    observability_threshold: float = 0.30
+    window: int = 130
+    motion_threshold: float = 0.001
+    lambda_mu: float = 0.99
+    lambda_fc: float = 0.98
+    contact_threshold: float = 0.5
+    mu0: float = 0.56
+    fc0: float = 4.0
+    p0: float = 1.0
+    estimator: str = "paper"
+    kalman_r: float = 1.0
+    kalman_q_mu: float | None = None
+    kalman_q_fc: float | None = None
+    kalman_fn_ref: float = 3.0
+    kalman_p_max: float = 100.0
+
+    def __post_init__(self) -> None:
+        def bad(name: str, why: str) -> ValueError:
+            return ValueError(f"MonitorParams.{name} = {getattr(self, name)!r}: {why}")
+
+        def number(name: str) -> float:
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | float):
+                raise bad(name, "must be a number")
+            if not math.isfinite(v):
+                raise bad(name, "must be finite")
+            # Store a float (a TOML "mu0 = 1" arrives as int) so to_dict() is uniform.
+            object.__setattr__(self, name, float(v))
+            return float(v)
+
+        for name in ("obstruction_threshold", "tearing_threshold", "sliding_threshold",
+                     "observability_threshold", "motion_threshold", "contact_threshold",
+                     "mu0", "fc0"):
+            if number(name) < 0.0:
+                raise bad(name, "must be >= 0")
+        for name in ("lambda_mu", "lambda_fc"):
+            if not 0.0 < number(name) <= 1.0:
+                raise bad(name, "must be in (0, 1]")
+        for name in ("p0", "kalman_r", "kalman_fn_ref", "kalman_p_max"):
+            if not number(name) > 0.0:
+                raise bad(name, "must be > 0")
+        for name in ("kalman_q_mu", "kalman_q_fc"):
+            if getattr(self, name) is not None and number(name) < 0.0:
+                raise bad(name, "must be >= 0 (or None to derive it from the forgetting factor)")
+        if isinstance(self.window, bool) or not isinstance(self.window, int):
+            raise bad("window", "must be an integer number of samples")
+        if self.window < 3:
+            raise bad("window", "must be >= 3")
+        if self.estimator not in ESTIMATORS:
+            raise bad("estimator", f"must be one of {', '.join(ESTIMATORS)}")
+
+    @property
+    def kalman_q(self) -> tuple[float, float]:
+        """Random-walk variances (q_mu, q_fc) per sample of the kalman estimator.
+
+        Derived, unless given, so that the filter has the memory of the forgetting factor:
+        for a scalar parameter with unit regressor, RLS with forgetting lambda settles at
+        gain 1 - lambda; a random-walk Kalman filter settles at the same gain when
+        q = R (1 - lambda)^2 / lambda. mu's regressor is |F_n| ~ kalman_fn_ref, hence the
+        division by kalman_fn_ref^2.
+        """
+        q_mu = self.kalman_q_mu
+        if q_mu is None:
+            q_mu = (self.kalman_r * (1.0 - self.lambda_mu) ** 2 / self.lambda_mu
+                    / self.kalman_fn_ref ** 2)
+        q_fc = self.kalman_q_fc
+        if q_fc is None:
+            q_fc = self.kalman_r * (1.0 - self.lambda_fc) ** 2 / self.lambda_fc
+        return float(q_mu), float(q_fc)
+
+    def replace(self, **changes: Any) -> MonitorParams:
+        """A copy with some fields changed (validated like the constructor)."""
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Field name -> value; JSON- and TOML-friendly (None fields are kept)."""
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def field_names(cls) -> tuple[str, ...]:
+        """Names of all fields, in declaration order."""
+        return tuple(f.name for f in dataclasses.fields(cls))
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], *, source: object = None,
+                  base: MonitorParams | None = None) -> MonitorParams:
+        """Parameters from a mapping (e.g. a TOML table); missing keys keep ``base``/defaults.
+
+        Raises:
+            InputError: an unknown key, or a value the constructor rejects; the message
+                names ``source`` (a file) and the key.
+        """
+        names = set(cls.field_names())
+        for key in data:
+            if key not in names:
+                raise InputError(f"unknown monitor parameter (known: {', '.join(sorted(names))})",
+                                 path=source, field=key)
+        base = base or cls()
+        changes = dict(data)
+        try:
+            return dataclasses.replace(base, **changes)
+        except ValueError as e:
+            msg = str(e)
+            field = next((k for k in changes if f"MonitorParams.{k} =" in msg), None)
+            raise InputError(msg, path=source, field=field) from None
+
+    @classmethod
+    def from_toml(cls, path: str | Path, *, table: str | None = None) -> MonitorParams:
+        """Parameters from a TOML file: top-level keys, or the keys of ``[table]`` if given.
+
+        Raises:
+            InputError: unreadable file, TOML syntax error, missing table, unknown key, or
+                invalid value; the message names the file and the key.
+        """
+        path = Path(path)
+        try:
+            with path.open("rb") as f:
+                data = tomllib.load(f)
+        except OSError as e:
+            raise InputError(f"cannot read parameter file: {e.strerror}", path=path) from None
+        except tomllib.TOMLDecodeError as e:
+            raise InputError(f"invalid TOML: {e}", path=path) from None
+        if table is not None:
+            if not isinstance(data.get(table), dict):
+                raise InputError(f"no [{table}] table", path=path)
+            data = data[table]
+        return cls.from_dict(data, source=path)

@@ -1,0 +1,502 @@
+"""The Task Monitor: force-model estimator with throttling, and anomaly classifier.
+
+This is the on-board algorithm of the paper (Sections II-III, Fig. 1, Tables I-II). It needs
+only the standard library (numpy only for the batch helper :func:`run_monitor`), runs in a
+few microseconds per sample, and is copied cheaply so a Drake wrapper can keep it in an
+abstract state.
+
+Per sample, in this order (the readings of issue 2 where the paper is ambiguous):
+
+0. A sample with a NaN or infinite t, F_t, F_n or speed, or with t not greater than the last
+   good sample's time, is a FAULT: condition FAULT, abort latched, reason ``fault``; the
+   sample enters neither the estimator nor the observability window, and the next good
+   sample is processed normally (the latch stays until :meth:`TaskMonitor.reset`).
+1. The good sample's F_n enters the observability window; the slope a of the line
+   F_n = a t + b fitted to the last ``window`` samples (eq. (6)) is updated. Until the
+   window is full the slope is NaN and the estimator is not observable.
+2. F̂_t = mu |F_n| + F_c from the last valid estimate (eq. (1), |F_n| for both cutting
+   strategies); residual r = F_t - F̂_t.
+3. Not moving (speed < motion_threshold) or not in contact (the caller's flag, else
+   |F_n| >= contact_threshold): condition NORMAL, no detection, no update; reason
+   ``not_moving`` (checked first) or ``no_contact``.
+4. Table I with the obvious signs: BUNCHING if r > obstruction_threshold; else TEARING if
+   F_n < 0 and r < -tearing_threshold; else SLIDING if F_n > 0 and r < -sliding_threshold;
+   else NORMAL. (The paper prints "F_t < F̂_t + threshold" for the last two; read as a drop
+   below the prediction by more than the threshold.) Comparisons are strict: a residual
+   exactly at a threshold is NORMAL. An anomaly latches abort; reason ``anomaly``.
+5. NORMAL, moving and in contact: the estimator updates only if observable
+   (|a| >= observability_threshold, the paper's "if a(t) < threshold the estimator is
+   turned off"); else reason ``low_observability``. An update giving a negative (or
+   non-finite) mu or F_c is rejected whole - estimate AND covariance stay as they were -
+   reason ``negative_estimate``.
+6. Output (:class:`MonitorOutput`): F̂_t and r are the values used for the classification
+   (from the estimate before this sample's update); mu_hat and fc_hat are the estimate after
+   it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import numpy as np
+
+from monitor.conditions import Condition, Reason
+from monitor.estimators import kalman_update
+from monitor.params import MonitorParams
+
+_NAN = math.nan
+_INF = math.inf
+_NORMAL = Condition.NORMAL
+_BUNCHING = Condition.BUNCHING
+_TEARING = Condition.TEARING
+_SLIDING = Condition.SLIDING
+_FAULT = Condition.FAULT
+_UPDATED = Reason.UPDATED
+_NOT_MOVING = Reason.NOT_MOVING
+_NO_CONTACT = Reason.NO_CONTACT
+_LOW_OBS = Reason.LOW_OBSERVABILITY
+_ANOMALY = Reason.ANOMALY
+_NEGATIVE = Reason.NEGATIVE_ESTIMATE
+_FAULT_REASON = Reason.FAULT
+# The window's running sums are recomputed from the buffer every _REBUILD_EVERY windows of
+# pushes (amortized cost ~1/8 of an operation per sample). Between rebuilds the reference
+# time stays within _REBUILD_EVERY + 1 window spans of every sample, so the sums lose at
+# most ~3 of 16 digits to cancellation, and add/subtract drift cannot accumulate.
+_REBUILD_EVERY = 8
+
+
+class MonitorOutput(NamedTuple):
+    """What the monitor reports for one sample.
+
+    Attributes:
+        condition: the cutting condition (Table I, or FAULT).
+        f_t_hat: predicted cutting force F̂_t from the estimate before this sample (N).
+        residual: F_t - F̂_t (N).
+        mu_hat: friction coefficient estimate after this sample (-).
+        fc_hat: cutting force estimate after this sample (N).
+        slope: slope a of the line fitted to F_n over the window (N/s); NaN until full.
+        updated: whether the estimator updated on this sample.
+        reason: ``Reason.UPDATED`` or why it did not update.
+        abort: the latched abort (set by the first anomaly or fault, cleared by reset()).
+    """
+
+    condition: Condition
+    f_t_hat: float
+    residual: float
+    mu_hat: float
+    fc_hat: float
+    slope: float
+    updated: bool
+    reason: Reason
+    abort: bool
+
+
+OUTPUT_FIELDS: tuple[str, ...] = MonitorOutput._fields
+# tuple.__new__ skips the Python-level NamedTuple.__new__ (about 0.3 us per sample).
+_make_output = tuple.__new__
+
+
+class TaskMonitor:
+    """The on-board Task Monitor (see the module docstring for the per-sample order).
+
+    Args:
+        params: the tuning; see :class:`MonitorParams`.
+
+    Use :meth:`step` per sample. Copying (``copy()``, ``copy.copy``, ``copy.deepcopy``) is
+    cheap and gives an independent monitor, as needed when Drake clones a Context.
+    """
+
+    __slots__ = (
+        "_params", "_obst", "_tear", "_slide", "_obs_thr", "_motion", "_contact",
+        "_kalman", "_g11", "_g12", "_g22", "_q1", "_q2", "_r", "_pmax",
+        "_m", "_c", "_p11", "_p12", "_p22",
+        "_w", "_bt", "_bf", "_head", "_n", "_st", "_stt", "_sf", "_stf", "_t_ref", "_f_ref",
+        "_pushes", "_slope", "_t_last", "_abort",
+    )
+
+    def __init__(self, params: MonitorParams | None = None) -> None:
+        self._apply_params(params if params is not None else MonitorParams())
+        self.reinitialize()
+
+    # --- configuration ------------------------------------------------------------------
+    def _apply_params(self, p: MonitorParams) -> None:
+        if not isinstance(p, MonitorParams):
+            raise TypeError(f"params must be MonitorParams, not {type(p).__name__}")
+        self._params = p
+        self._obst = p.obstruction_threshold
+        self._tear = p.tearing_threshold
+        self._slide = p.sliding_threshold
+        self._obs_thr = p.observability_threshold
+        self._motion = p.motion_threshold
+        self._contact = p.contact_threshold
+        self._kalman = p.estimator == "kalman"
+        self._g11 = 1.0 / (p.lambda_mu * p.lambda_mu)
+        self._g12 = 1.0 / (p.lambda_mu * p.lambda_fc)
+        self._g22 = 1.0 / (p.lambda_fc * p.lambda_fc)
+        self._q1, self._q2 = p.kalman_q
+        self._r = p.kalman_r
+        self._pmax = p.kalman_p_max
+
+    @property
+    def params(self) -> MonitorParams:
+        """The current parameters."""
+        return self._params
+
+    def set_params(self, params: MonitorParams) -> None:
+        """Retune at run time (the paper's sliders), keeping the estimate and the latch.
+
+        Thresholds, forgetting factors, the estimator law and its tuning take effect at the
+        next sample. On a window change the most recent samples that fit are kept and the
+        slope is recomputed from them (NaN until the new window is full). mu0, fc0 and p0
+        only matter to :meth:`reinitialize`.
+        """
+        old_w = self._params.window
+        self._apply_params(params)
+        if params.window != old_w:
+            t, f = self.window_samples()
+            keep = min(len(t), params.window)
+            self._clear_window(params.window)
+            for ti, fi in zip(t[len(t) - keep:], f[len(f) - keep:], strict=True):
+                self._push(ti, fi)
+            self._rebuild_sums()
+
+    def reset(self) -> None:
+        """Clear the abort latch ONLY (the operator's explicit reset after an abort).
+
+        The estimate, covariance, observability window and last time are kept, so the
+        monitor carries on where it was. Use :meth:`reinitialize` for a fresh start.
+        """
+        self._abort = False
+
+    def reinitialize(self) -> None:
+        """Full restart: initial estimate and covariance, empty window, no time, no abort."""
+        p = self._params
+        self._m = p.mu0
+        self._c = p.fc0
+        self._p11 = p.p0
+        self._p12 = 0.0
+        self._p22 = p.p0
+        self._clear_window(p.window)
+        self._t_last = -_INF
+        self._abort = False
+
+    # --- state read-out -----------------------------------------------------------------
+    @property
+    def abort(self) -> bool:
+        """The latched abort."""
+        return self._abort
+
+    @property
+    def estimate(self) -> tuple[float, float]:
+        """(mu_hat, fc_hat): the last valid estimate (-, N)."""
+        return (self._m, self._c)
+
+    @property
+    def covariance(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        """The 2x2 estimator covariance as nested tuples (symmetric by construction)."""
+        return ((self._p11, self._p12), (self._p12, self._p22))
+
+    @property
+    def slope(self) -> float:
+        """Current observability slope a (N/s); NaN until the window is full."""
+        return self._slope
+
+    @property
+    def observable(self) -> bool:
+        """Whether the window is full and |a| >= observability_threshold."""
+        return self._n == self._w and abs(self._slope) >= self._obs_thr
+
+    @property
+    def last_time(self) -> float:
+        """Time of the last good sample (s); -inf before the first."""
+        return self._t_last
+
+    def window_samples(self) -> tuple[list[float], list[float]]:
+        """(times, F_n) of the samples in the observability window, oldest first."""
+        n, w, h = self._n, self._w, self._head
+        start = (h - n) % w
+        idx = [(start + i) % w for i in range(n)]
+        return [self._bt[i] for i in idx], [self._bf[i] for i in idx]
+
+    # --- copying ------------------------------------------------------------------------
+    def copy(self) -> TaskMonitor:
+        """An independent copy (params are immutable and shared; buffers are copied)."""
+        new = object.__new__(TaskMonitor)
+        for name in TaskMonitor.__slots__:
+            object.__setattr__(new, name, getattr(self, name))
+        new._bt = self._bt[:]
+        new._bf = self._bf[:]
+        return new
+
+    def __copy__(self) -> TaskMonitor:
+        # A shallow copy sharing the ring buffers would corrupt both monitors.
+        return self.copy()
+
+    def __deepcopy__(self, memo: dict) -> TaskMonitor:
+        # Everything else is immutable floats/bools/enums, so copy() is a correct deep copy.
+        return self.copy()
+
+    # --- observability window -----------------------------------------------------------
+    def _clear_window(self, w: int) -> None:
+        self._w = w
+        self._bt = [0.0] * w
+        self._bf = [0.0] * w
+        self._head = 0
+        self._n = 0
+        self._st = self._stt = self._sf = self._stf = 0.0
+        self._t_ref = self._f_ref = 0.0
+        self._pushes = 0
+        self._slope = _NAN
+
+    def _rebuild_sums(self) -> None:
+        """Recompute the running sums from the buffer, relative to its oldest sample.
+
+        Called every ``_REBUILD_EVERY`` windows of pushes: bounds the rounding drift of the
+        add/subtract updates and keeps the reference time near the samples, so
+        n*S_tt - S_t^2 does not cancel catastrophically however long the run.
+        """
+        t, f = self.window_samples()
+        self._pushes = 0
+        if not t:
+            self._st = self._stt = self._sf = self._stf = 0.0
+            self._slope = _NAN
+            return
+        tr = self._t_ref = t[0]
+        fr = self._f_ref = f[0]
+        st = stt = sf = stf = 0.0
+        for ti, fi in zip(t, f, strict=True):
+            x = ti - tr
+            y = fi - fr
+            st += x
+            stt += x * x
+            sf += y
+            stf += x * y
+        self._st, self._stt, self._sf, self._stf = st, stt, sf, stf
+        n = len(t)
+        self._slope = (n * stf - st * sf) / (n * stt - st * st) if n == self._w else _NAN
+
+    def _push(self, t: float, f: float) -> None:
+        """Add one sample to the window (the slow, readable twin of the code in step())."""
+        w = self._w
+        h = self._head
+        if self._n == w:
+            x = self._bt[h] - self._t_ref
+            y = self._bf[h] - self._f_ref
+            self._st -= x
+            self._stt -= x * x
+            self._sf -= y
+            self._stf -= x * y
+        else:
+            if self._n == 0:
+                self._t_ref = t
+                self._f_ref = f
+            self._n += 1
+        self._bt[h] = t
+        self._bf[h] = f
+        self._head = h + 1 if h + 1 < w else 0
+        x = t - self._t_ref
+        y = f - self._f_ref
+        self._st += x
+        self._stt += x * x
+        self._sf += y
+        self._stf += x * y
+
+    # --- the per-sample step ------------------------------------------------------------
+    def step(self, t: float, f_t: float, f_n: float, speed: float,
+             in_contact: bool | None = None) -> MonitorOutput:
+        """Process one sample and report the condition.
+
+        Args:
+            t: sample time (s), strictly increasing.
+            f_t: measured force along the cut, positive opposing the motion (N).
+            f_n: measured normal force, positive in compression, negative in tension (N).
+            speed: cutter speed (m/s, >= 0).
+            in_contact: contact flag if the caller knows it; None uses
+                |F_n| >= contact_threshold.
+
+        Returns:
+            The :class:`MonitorOutput` of this sample.
+        """
+        # x - x == 0.0 is False exactly for NaN and +-inf, and cheaper than 4 isfinite calls.
+        if (t - t != 0.0 or f_t - f_t != 0.0 or f_n - f_n != 0.0 or speed - speed != 0.0
+                or t <= self._t_last):
+            return self._fault(f_t, f_n)
+        self._t_last = t
+
+        # 1. Observability window (inlined _push; see there).
+        w = self._w
+        h = self._head
+        bt = self._bt
+        bf = self._bf
+        tr = self._t_ref
+        fr = self._f_ref
+        n = self._n
+        if n == w:
+            x = bt[h] - tr
+            y = bf[h] - fr
+            st = self._st - x
+            stt = self._stt - x * x
+            sf = self._sf - y
+            stf = self._stf - x * y
+        else:
+            if n == 0:  # first sample after a clear: it is the reference
+                self._t_ref = tr = t
+                self._f_ref = fr = f_n
+            n += 1
+            self._n = n
+            st, stt, sf, stf = self._st, self._stt, self._sf, self._stf
+        bt[h] = t
+        bf[h] = f_n
+        self._head = h + 1 if h + 1 < w else 0
+        x = t - tr
+        y = f_n - fr
+        self._st = st = st + x
+        self._stt = stt = stt + x * x
+        self._sf = sf = sf + y
+        self._stf = stf = stf + x * y
+        self._pushes += 1
+        if self._pushes >= _REBUILD_EVERY * w:
+            self._rebuild_sums()
+            slope = self._slope
+        elif n == w:
+            slope = self._slope = (n * stf - st * sf) / (n * stt - st * st)
+        else:
+            slope = _NAN
+
+        # 2. Prediction from the last valid estimate.
+        fa = f_n if f_n >= 0.0 else -f_n
+        m = self._m
+        c = self._c
+        f_hat = m * fa + c
+        r = f_t - f_hat
+
+        # 3. Throttling before detection: not moving, not in contact.
+        if speed < self._motion:
+            return _make_output(MonitorOutput, (_NORMAL, f_hat, r, m, c, slope, False,
+                                                _NOT_MOVING, self._abort))
+        if not (fa >= self._contact if in_contact is None else in_contact):
+            return _make_output(MonitorOutput, (_NORMAL, f_hat, r, m, c, slope, False,
+                                                _NO_CONTACT, self._abort))
+
+        # 4. Table I.
+        if r > self._obst:
+            cond = _BUNCHING
+        elif f_n < 0.0 and r < -self._tear:
+            cond = _TEARING
+        elif f_n > 0.0 and r < -self._slide:
+            cond = _SLIDING
+        else:
+            cond = _NORMAL
+        if cond is not _NORMAL:
+            self._abort = True
+            return _make_output(MonitorOutput, (cond, f_hat, r, m, c, slope, False, _ANOMALY,
+                                                True))
+
+        # 5. Update when observable; reject negative estimates whole.
+        if not (slope >= self._obs_thr or slope <= -self._obs_thr):  # NaN: not full yet
+            return _make_output(MonitorOutput, (_NORMAL, f_hat, r, m, c, slope, False,
+                                                _LOW_OBS, self._abort))
+        if self._kalman:
+            m2, c2, p11, p12, p22 = kalman_update(m, c, self._p11, self._p12, self._p22, fa, r,
+                                                  self._q1, self._q2, self._r, self._pmax)
+        else:
+            # estimators.paper_update inlined (saves a 10-argument call, ~0.15 us); the
+            # tests check both give bit-identical results.
+            p11 = self._p11
+            p12 = self._p12
+            p22 = self._p22
+            ph1 = p11 * fa + p12
+            ph2 = p12 * fa + p22
+            s = fa * ph1 + ph2 + 1.0
+            k1 = ph1 / s
+            k2 = ph2 / s
+            m2 = m + k1 * r
+            c2 = c + k2 * r
+            p11 = (p11 - k1 * ph1) * self._g11
+            p12 = (p12 - k1 * ph2) * self._g12
+            p22 = (p22 - k2 * ph2) * self._g22
+        # ">= 0.0" is False for NaN; "- == 0" rejects inf (P overflow in a wound-up RLS).
+        if not (m2 >= 0.0 and c2 >= 0.0 and m2 - m2 == 0.0 and c2 - c2 == 0.0):
+            return _make_output(MonitorOutput, (_NORMAL, f_hat, r, m, c, slope, False,
+                                                _NEGATIVE, self._abort))
+        self._m = m2
+        self._c = c2
+        self._p11 = p11
+        self._p12 = p12
+        self._p22 = p22
+        return _make_output(MonitorOutput, (_NORMAL, f_hat, r, m2, c2, slope, True, _UPDATED,
+                                            self._abort))
+
+    def _fault(self, f_t: float, f_n: float) -> MonitorOutput:
+        """A bad sample: FAULT, abort latched, nothing else changes."""
+        self._abort = True
+        try:
+            f_hat = self._m * abs(f_n) + self._c
+        except TypeError:
+            f_hat = _NAN
+        try:
+            r = f_t - f_hat
+        except TypeError:
+            r = _NAN
+        return _make_output(MonitorOutput, (_FAULT, f_hat, r, self._m, self._c, self._slope,
+                                            False, _FAULT_REASON, True))
+
+
+class MonitorRun(NamedTuple):
+    """The monitor's outputs over a whole trace, one numpy array per field.
+
+    ``condition`` and ``reason`` are int8 codes (see :class:`Condition`, :class:`Reason`),
+    ``updated`` and ``abort`` bool, the rest float64.
+    """
+
+    condition: np.ndarray
+    f_t_hat: np.ndarray
+    residual: np.ndarray
+    mu_hat: np.ndarray
+    fc_hat: np.ndarray
+    slope: np.ndarray
+    updated: np.ndarray
+    reason: np.ndarray
+    abort: np.ndarray
+
+
+def run_monitor(monitor: TaskMonitor | MonitorParams, t: Sequence[float],
+                f_t: Sequence[float], f_n: Sequence[float], speed: Sequence[float],
+                in_contact: Sequence[bool] | None = None) -> MonitorRun:
+    """Step a monitor over whole arrays (a replay). A MonitorParams gets a fresh monitor.
+
+    Args:
+        monitor: the monitor to step (it is advanced), or parameters for a new one.
+        t, f_t, f_n, speed: equal-length sequences (s, N, N, m/s).
+        in_contact: optional per-sample contact flags.
+    """
+    mon = monitor if isinstance(monitor, TaskMonitor) else TaskMonitor(monitor)
+    cols = [np.asarray(a, dtype=float).tolist() for a in (t, f_t, f_n, speed)]
+    if len({len(c) for c in cols}) != 1:
+        raise ValueError("t, f_t, f_n and speed must have equal lengths")
+    step = mon.step
+    if in_contact is None:
+        outs = [step(a, b, c, d) for a, b, c, d in zip(*cols, strict=True)]
+    else:
+        contact = [bool(x) for x in np.asarray(in_contact).tolist()]
+        if len(contact) != len(cols[0]):
+            raise ValueError("in_contact must have the length of t")
+        outs = [step(a, b, c, d, e) for a, b, c, d, e in zip(*cols, contact, strict=True)]
+    if not outs:
+        empty = np.zeros(0)
+        return MonitorRun(empty.astype(np.int8), empty, empty, empty, empty, empty,
+                          empty.astype(bool), empty.astype(np.int8), empty.astype(bool))
+    cols_out = list(zip(*outs, strict=True))
+    return MonitorRun(
+        condition=np.array(cols_out[0], dtype=np.int8),
+        f_t_hat=np.array(cols_out[1], dtype=float),
+        residual=np.array(cols_out[2], dtype=float),
+        mu_hat=np.array(cols_out[3], dtype=float),
+        fc_hat=np.array(cols_out[4], dtype=float),
+        slope=np.array(cols_out[5], dtype=float),
+        updated=np.array(cols_out[6], dtype=bool),
+        reason=np.array(cols_out[7], dtype=np.int8),
+        abort=np.array(cols_out[8], dtype=bool),
+    )
