@@ -22,7 +22,15 @@ from pydrake.systems.framework import (
 )
 
 from systems.seam import Seam
-from systems.signals import CMD_F_N, CMD_NORMAL_MODE, CMD_RESUME, CMD_SIZE, NORMAL_MODE_POSITION
+from systems.signals import (
+    CMD_F_N,
+    CMD_NORMAL_MODE,
+    CMD_P,
+    CMD_RESUME,
+    CMD_SIZE,
+    CMD_V,
+    NORMAL_MODE_POSITION,
+)
 
 # Internal state layout (discrete group 2).
 _I_ABORT_PREV = 0  # abort input at the previous tick (rising-edge detection)
@@ -217,4 +225,10 @@ class MotionGate(LeafSystem):
         vx, vy, vz = -speed * ux, -speed * uy, -speed * uz
         # The resume counter is passed through live so downstream users (the monitor's reset,
         # logs) see the ground's counter.
-        return [px, py, pz, vx, vy, vz, x[_I_MODE], x[_I_F_N], resume]
+        out = [0.0] * CMD_SIZE
+        out[CMD_P] = (px, py, pz)
+        out[CMD_V] = (vx, vy, vz)
+        out[CMD_NORMAL_MODE] = x[_I_MODE]
+        out[CMD_F_N] = x[_I_F_N]
+        out[CMD_RESUME] = resume
+        return out

@@ -1,0 +1,618 @@
+"""The ground operator, scripted: the command stream of one cut, and a human's late reaction.
+
+The operator works on the ground through the local task model, so its commands are a clean
+plan (approach, touch-down, a constant-speed cut along the seam with pauses), in force mode
+or with an operator-set depth that drifts slowly as a human's would (the paper's trials
+without force control had operator-varied normal force). What it knows of the robot comes
+only through the downlink telemetry, seconds old: it reacts to a failure once the telemetry
+shows it (the on-board monitor's abort, or the anomaly visible in the video) plus a human
+reaction time, and then stops, backs off, waits and resumes the cut.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import (
+    Context,
+    DiscreteStateIndex,
+    EventStatus,
+    InputPort,
+    LeafSystem,
+    OutputPort,
+    State,
+)
+
+from systems.seam import Seam, Vec3
+from systems.signals import (
+    CMD_F_N,
+    CMD_NORMAL_MODE,
+    CMD_P,
+    CMD_RESUME,
+    CMD_SIZE,
+    CMD_V,
+    NORMAL_MODE_FORCE,
+    NORMAL_MODE_POSITION,
+    TLM_ABORT,
+    TLM_P,
+    TLM_SIZE,
+    TLM_TRUTH,
+)
+
+# --- Phase codes of the `operator_phase` output ------------------------------------------
+PHASE_APPROACH = 0  # holding at the start, then moving to the point above the seam start
+PHASE_TOUCHDOWN = 1  # descending along −n to the surface (and ramping the force set point)
+PHASE_CUTTING = 2  # moving along the seam at the cutting speed
+PHASE_PAUSED = 3  # a planned pause: holding in place
+PHASE_STOPPED = 4  # reacted to a failure: holding in place
+PHASE_BACKING_OFF = 5  # moving back along the seam (−u) by the back-off distance
+PHASE_RESUMING = 6  # waiting; then the resume counter goes up; holding a moment, then cutting
+PHASE_DONE = 7  # reached the stop point: holding there
+PHASE_NAMES = {
+    PHASE_APPROACH: "approach",
+    PHASE_TOUCHDOWN: "touchdown",
+    PHASE_CUTTING: "cutting",
+    PHASE_PAUSED: "paused",
+    PHASE_STOPPED: "stopped",
+    PHASE_BACKING_OFF: "backing_off",
+    PHASE_RESUMING: "resuming",
+    PHASE_DONE: "done",
+}
+
+_INF = math.inf
+_EPS = 1e-9  # tolerance of event times against tick times (float round-off of k·period)
+
+
+@dataclass(frozen=True)
+class Pause:
+    """A planned pause of the cut.
+
+    Attributes:
+        at: where (seam coordinate s, m) or when (simulated time, s) the pause starts.
+        duration: how long the operator holds (s).
+        by: "s" (``at`` is a seam coordinate) or "time" (``at`` is a time; a time pause that
+            falls while the operator is not cutting is skipped).
+    """
+
+    at: float
+    duration: float
+    by: str = "s"
+
+    def __post_init__(self) -> None:
+        if self.by not in ("s", "time"):
+            raise ValueError(f"Pause.by must be 's' or 'time', got {self.by!r}")
+        if self.duration < 0.0:
+            raise ValueError("Pause.duration must be >= 0")
+
+
+@dataclass(frozen=True)
+class CutPlan:
+    """What the operator intends to do for one seam. Seam coordinates (s, y, z) are those of
+    `Seam.coords`: s along the seam (m), z height above the MLI surface (m, + outward).
+
+    Attributes:
+        seam: the seam to cut.
+        force_control: True: force mode in the normal during the cut (the controller holds
+            ``force_set_point``); False: position mode, the operator sets the depth.
+        force_set_point: normal-force set point (N); + compression strategy (default 3 N, as
+            in the paper), − tension strategy (blade under the tape, pulled).
+        cutting_speed: speed along the seam while cutting (m/s).
+        s_start: seam coordinate of the touch-down and start of the cut (m).
+        stop_at: seam coordinate where the cut ends (m); None = the seam's end.
+        pauses: planned pauses, `Pause` or (at, duration) tuples (by "s") or
+            (at, duration, by).
+        p_W_start: blade-tip position at t = 0, W (m); the approach starts from here so the
+            first command matches the robot. None = start at the approach point.
+        start_time: the operator holds ``p_W_start`` until this time (s).
+        approach_height: height above the seam start at which the approach ends (m).
+        approach_speed: straight-line speed of the approach (m/s).
+        touchdown_speed: descent speed along −n (m/s).
+        touchdown_z: height where the descent ends in force mode (m; 0 = on the surface, a
+            negative value for the tension strategy's blade under the tape).
+        force_ramp_time: force mode: the set point ramps 0 → ``force_set_point`` over this
+            time after the descent, before the cut starts (s).
+        depth: position mode: mean operator depth below the surface (m, + into the MLI;
+            z = −depth). Negative for a tension cut (pulled outward).
+        depth_variation: position mode: bound of the operator's slow depth variation (m);
+            the depth stays within depth ± depth_variation.
+        depth_variation_time: typical period of that variation (s).
+        reaction_time: human reaction time after the telemetry shows a failure (s).
+        react_to_abort: react to the monitor's abort in the telemetry (TLM_ABORT).
+        react_to_video: react to the anomaly visible in the video (TLM_TRUTH != 0).
+        stop_time: after reacting, hold for this long before backing off (s).
+        backoff: distance to back off along the seam (m, ≥ 0).
+        backoff_speed: back-off speed (m/s).
+        wait: after the back-off, wait this long before resuming (s).
+        resume_hold: after sending the resume, hold this long before cutting again (s), so
+            the robot re-arms while it is at rest.
+        seed: seed of the depth variation.
+    """
+
+    seam: Seam
+    force_control: bool = True
+    force_set_point: float = 3.0
+    cutting_speed: float = 0.005
+    s_start: float = 0.0
+    stop_at: float | None = None
+    pauses: tuple[Pause, ...] = ()
+    p_W_start: Vec3 | None = None
+    start_time: float = 0.0
+    approach_height: float = 0.02
+    approach_speed: float = 0.02
+    touchdown_speed: float = 0.005
+    touchdown_z: float = 0.0
+    force_ramp_time: float = 0.5
+    depth: float = 0.0015
+    depth_variation: float = 0.0007
+    depth_variation_time: float = 4.0
+    reaction_time: float = 1.0
+    react_to_abort: bool = True
+    react_to_video: bool = True
+    stop_time: float = 0.5
+    backoff: float = 0.005
+    backoff_speed: float = 0.005
+    wait: float = 1.0
+    resume_hold: float = 0.5
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        pauses = []
+        for p in self.pauses:
+            pauses.append(p if isinstance(p, Pause) else Pause(*p))
+        object.__setattr__(self, "pauses", tuple(pauses))
+        if self.p_W_start is not None:
+            object.__setattr__(self, "p_W_start", tuple(float(v) for v in self.p_W_start))
+        for name in ("cutting_speed", "approach_speed", "touchdown_speed", "backoff_speed"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"CutPlan.{name} must be > 0")
+        for name in (
+            "force_ramp_time",
+            "depth_variation",
+            "depth_variation_time",
+            "reaction_time",
+            "stop_time",
+            "backoff",
+            "wait",
+            "resume_hold",
+            "start_time",
+        ):
+            if getattr(self, name) < 0.0:
+                raise ValueError(f"CutPlan.{name} must be >= 0")
+        z_contact = self.touchdown_z if self.force_control else -self.depth
+        if self.approach_height < z_contact:
+            raise ValueError("CutPlan.approach_height is below the touch-down height")
+        if not self.s_start <= self.end_s:
+            raise ValueError("CutPlan.stop_at is before s_start")
+
+    @property
+    def end_s(self) -> float:
+        """Seam coordinate where the cut ends (m)."""
+        return self.seam.length if self.stop_at is None else float(self.stop_at)
+
+
+@dataclass(frozen=True)
+class OperatorState:
+    """The operator's abstract state (immutable; replaced on each update).
+
+    Motion is piecewise analytic: each phase has an anchor (t0, s0, z0, tau0) and the
+    command at time t is a closed-form function of it, so phase boundaries fall at their
+    exact times whatever the tick.
+    """
+
+    phase: int = PHASE_APPROACH
+    t0: float = 0.0  # anchor time of the current phase (s)
+    s0: float = 0.0  # seam coordinate at the anchor (m)
+    z0: float = 0.0  # height held in hold phases (m)
+    tau0: float = 0.0  # cutting time accumulated at the anchor (s), drives the depth drift
+    next_pause_s: int = 0  # index of the next pending s-pause (sorted by s)
+    next_pause_t: int = 0  # index of the next pending time pause (sorted by time)
+    pause_end: float = 0.0  # end time of the current pause (s)
+    resume: int = 0  # resume counter sent in CMD_RESUME
+    resumed: bool = False  # in PHASE_RESUMING: the counter has gone up
+    react_due: float = _INF  # time the operator will react to a failure it has seen (s)
+    prev_abort: bool = False  # telemetry abort at the previous tick (edge detection)
+    prev_truth: int = 0  # telemetry anomaly kind at the previous tick (edge detection)
+    t_seen: float = _INF  # last time a failure appeared in the telemetry (s)
+    t_reacted: float = _INF  # last time the operator reacted (stopped) (s)
+    reactions: int = 0  # number of reactions so far
+
+
+class ScriptedOperator(LeafSystem):
+    """Ground-side command stream of a cut from a `CutPlan`, reacting late to failures.
+
+    .. pydrake_system::
+
+        name: ScriptedOperator
+        input_ports:
+        - telemetry
+        output_ports:
+        - command
+        - operator_phase
+
+    - ``telemetry`` (TLM_SIZE): the downlink's telemetry (systems/signals.py layout), already
+      delayed; the operator uses TLM_ABORT, TLM_TRUTH and TLM_P (blade tip, m, W).
+    - ``command`` (CMD_SIZE): p_WT_des (m, W), v_WT_des (m/s, W), normal mode, F_n set point
+      (N, + compression; 0 in position mode), resume counter. State output port, updated
+      every ``period``.
+    - ``operator_phase`` (1): PHASE_* code (0 approach, 1 touchdown, 2 cutting, 3 paused,
+      4 stopped, 5 backing_off, 6 resuming, 7 done). State output port.
+
+    The command (lateral offset y = 0 throughout):
+
+    - approach: hold ``p_W_start`` until ``start_time``, then a straight line at
+      ``approach_speed`` to seam.point(s_start, 0, approach_height); position mode.
+    - touchdown: descend along −n at ``touchdown_speed`` to z = touchdown_z (force mode) or
+      z = −depth (position mode), in position mode; in force mode then switch the normal to
+      force mode and ramp the set point from 0 over ``force_ramp_time``.
+    - cutting: s = s_anchor + cutting_speed·(t − t_anchor), v = u·cutting_speed (+ n·dz/dt
+      of the depth drift in position mode), until a pause or ``stop_at``.
+    - paused / stopped / resuming / done: hold (v = 0).
+    - backing_off: s decreases at ``backoff_speed`` for ``backoff`` metres, v = −u·speed.
+
+    Reaction: a rising edge of TLM_ABORT (if ``react_to_abort``) or a change of TLM_TRUTH to
+    a non-zero kind (if ``react_to_video``), seen at a tick while cutting or paused,
+    schedules the reaction at that tick + ``reaction_time``. Then: stopped
+    (``stop_time``) → backing_off → resuming (``wait``, then the resume counter goes up,
+    then ``resume_hold``) → cutting from where it stands. Edges seen during the reaction
+    sequence are ignored (they are the same failure, still on the video). When the resume
+    is sent while the telemetry shows the monitor's abort, the robot is being held by its
+    motion gate, not where the operator's own commands put it, so the operator first
+    re-syncs its seam coordinate to the telemetry tip position (TLM_P), which the robot has
+    been holding still for longer than the link delay: the command the re-armed gate then
+    passes on continues from where the robot is, without a jump. Without the abort (no
+    monitor) the robot did follow the operator's commands, so it continues from its own.
+
+    Depth drift (position mode): z = −(depth + depth_variation·w(τ)·g(τ)), τ the time spent
+    cutting, g a normalised sum of three sinusoids with seeded periods around
+    ``depth_variation_time`` and seeded phases (|g| ≤ 1), w a smoothstep ramp over the first
+    ``depth_variation_time / 2`` seconds so the depth is continuous at the touch-down; τ is
+    frozen while not cutting, so the depth is continuous at pauses and resumes.
+
+    State: an abstract `OperatorState` and two discrete groups (the outputs), updated by a
+    periodic unrestricted update at ``period``. Deterministic (the seed fixes g).
+    """
+
+    def __init__(self, plan: CutPlan, *, period: float = 0.01) -> None:
+        """
+        Args:
+            plan: the cut to perform.
+            period: command period (s); the uplink's packet period.
+        """
+        super().__init__()
+        if not period > 0.0:
+            raise ValueError("period must be > 0")
+        self._plan = plan
+        self._period = float(period)
+        seam = plan.seam
+        self._seam = seam
+
+        # Geometry of the approach, as floats.
+        self._p_app = seam.point(plan.s_start, 0.0, plan.approach_height)
+        self._p_start = self._p_app if plan.p_W_start is None else plan.p_W_start
+        d = [self._p_app[i] - self._p_start[i] for i in range(3)]
+        self._d_app = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+        self._dir_app = (
+            (d[0] / self._d_app, d[1] / self._d_app, d[2] / self._d_app)
+            if self._d_app > 1e-12
+            else (0.0, 0.0, 0.0)
+        )
+        self._t_app_end = plan.start_time + self._d_app / plan.approach_speed
+        self._z_contact = plan.touchdown_z if plan.force_control else -plan.depth
+        self._t_descent = (plan.approach_height - self._z_contact) / plan.touchdown_speed
+        self._t_touchdown = self._t_descent + (plan.force_ramp_time if plan.force_control else 0.0)
+        self._mode = NORMAL_MODE_FORCE if plan.force_control else NORMAL_MODE_POSITION
+        self._f_cut = float(plan.force_set_point) if plan.force_control else 0.0
+        self._end_s = plan.end_s
+
+        self._s_pauses = tuple(sorted((p for p in plan.pauses if p.by == "s"), key=lambda p: p.at))
+        self._t_pauses = tuple(
+            sorted((p for p in plan.pauses if p.by == "time"), key=lambda p: p.at)
+        )
+
+        # Depth drift: three seeded sinusoids (constants of the system, not state).
+        rng = np.random.default_rng(plan.seed)
+        T = plan.depth_variation_time if plan.depth_variation_time > 0.0 else 1.0
+        omegas = 2.0 * math.pi / (T * rng.uniform(0.5, 1.5, size=3))
+        phases = rng.uniform(0.0, 2.0 * math.pi, size=3)
+        amps = rng.uniform(0.5, 1.0, size=3)
+        amps = amps / amps.sum()
+        self._drift = tuple(
+            (float(a), float(w), float(ph)) for a, w, ph in zip(amps, omegas, phases, strict=True)
+        )
+        self._drift_ramp = 0.5 * T
+
+        self._initial_state = OperatorState(t0=0.0, s0=plan.s_start)
+        self._initial_command = self._command(self._initial_state, 0.0)
+
+        self._op_index = self.DeclareAbstractState(AbstractValue.Make(self._initial_state))
+        self._cmd_index = self.DeclareDiscreteState(np.array(self._initial_command))
+        self._phase_index = self.DeclareDiscreteState(np.array([float(PHASE_APPROACH)]))
+        self._tlm_in = self.DeclareVectorInputPort("telemetry", TLM_SIZE)
+        self._cmd_out = self.DeclareStateOutputPort("command", DiscreteStateIndex(self._cmd_index))
+        self._phase_out = self.DeclareStateOutputPort(
+            "operator_phase", DiscreteStateIndex(self._phase_index)
+        )
+        self.DeclarePeriodicUnrestrictedUpdateEvent(self._period, 0.0, self._on_tick)
+
+    # --- Accessors ---------------------------------------------------------------------------
+    def get_telemetry_input_port(self) -> InputPort:
+        return self._tlm_in
+
+    def get_command_output_port(self) -> OutputPort:
+        return self._cmd_out
+
+    def get_phase_output_port(self) -> OutputPort:
+        return self._phase_out
+
+    @property
+    def plan(self) -> CutPlan:
+        return self._plan
+
+    def initial_command(self) -> np.ndarray:
+        """The command at t = 0: seed the uplink channel and the motion gate with it."""
+        return np.array(self._initial_command)
+
+    def operator_state(self, context: Context) -> OperatorState:
+        return context.get_abstract_state(self._op_index).get_value()
+
+    def depth_at(self, tau: float) -> float:
+        """Position mode: the operator's depth (m, + into the MLI) after ``tau`` s of cutting."""
+        return -self._z_cut(tau)
+
+    # --- The plan as closed-form functions of the anchor --------------------------------------
+    def _z_cut(self, tau: float) -> float:
+        if self._plan.force_control:
+            return self._z_contact
+        g = 0.0
+        for a, w, ph in self._drift:
+            g += a * math.sin(w * tau + ph)
+        x = tau / self._drift_ramp if tau < self._drift_ramp else 1.0
+        return -(self._plan.depth + self._plan.depth_variation * (3.0 - 2.0 * x) * x * x * g)
+
+    def _dz_cut(self, tau: float) -> float:
+        if self._plan.force_control:
+            return 0.0
+        g = dg = 0.0
+        for a, w, ph in self._drift:
+            g += a * math.sin(w * tau + ph)
+            dg += a * w * math.cos(w * tau + ph)
+        if tau < self._drift_ramp:
+            x = tau / self._drift_ramp
+            wgt, dwgt = (3.0 - 2.0 * x) * x * x, 6.0 * x * (1.0 - x) / self._drift_ramp
+        else:
+            wgt, dwgt = 1.0, 0.0
+        return -self._plan.depth_variation * (dwgt * g + wgt * dg)
+
+    def _s_at(self, st: OperatorState, t: float) -> float:
+        if st.phase == PHASE_CUTTING:
+            return st.s0 + self._plan.cutting_speed * (t - st.t0)
+        if st.phase == PHASE_BACKING_OFF:
+            return st.s0 - self._plan.backoff_speed * (t - st.t0)
+        return st.s0
+
+    def _z_at(self, st: OperatorState, t: float) -> float:
+        if st.phase == PHASE_CUTTING:
+            return self._z_cut(st.tau0 + t - st.t0)
+        return st.z0
+
+    def _tau_at(self, st: OperatorState, t: float) -> float:
+        return st.tau0 + (t - st.t0) if st.phase == PHASE_CUTTING else st.tau0
+
+    def _cutting_events(self, st: OperatorState) -> tuple[float, str]:
+        """Earliest end of a cutting phase: (time, "s_pause" | "t_pause" | "done")."""
+        v = self._plan.cutting_speed
+        t_end, what = st.t0 + (self._end_s - st.s0) / v, "done"
+        if st.next_pause_s < len(self._s_pauses):
+            s_at = self._s_pauses[st.next_pause_s].at
+            if s_at < self._end_s + _EPS:
+                t_p = st.t0 + (s_at - st.s0) / v
+                if t_p <= t_end:
+                    t_end, what = t_p, "s_pause"
+        if st.next_pause_t < len(self._t_pauses):
+            t_p = self._t_pauses[st.next_pause_t].at
+            if t_p <= t_end:
+                t_end, what = t_p, "t_pause"
+        return t_end, what
+
+    def _end_time(self, st: OperatorState) -> float:
+        p, plan = st.phase, self._plan
+        if p == PHASE_APPROACH:
+            return self._t_app_end
+        if p == PHASE_TOUCHDOWN:
+            return st.t0 + self._t_touchdown
+        if p == PHASE_CUTTING:
+            return self._cutting_events(st)[0]
+        if p == PHASE_PAUSED:
+            return st.pause_end
+        if p == PHASE_STOPPED:
+            return st.t0 + plan.stop_time
+        if p == PHASE_BACKING_OFF:
+            return st.t0 + plan.backoff / plan.backoff_speed
+        if p == PHASE_RESUMING:
+            return st.t0 + plan.wait + (plan.resume_hold if st.resumed else 0.0)
+        return _INF
+
+    def _start_cutting(self, st: OperatorState, t: float, s: float) -> OperatorState:
+        # Pauses behind the cutter are over; time pauses that fell while not cutting are
+        # skipped (the operator was holding anyway).
+        i = st.next_pause_s
+        while i < len(self._s_pauses) and self._s_pauses[i].at < s - _EPS:
+            i += 1
+        j = st.next_pause_t
+        while j < len(self._t_pauses) and self._t_pauses[j].at < t - _EPS:
+            j += 1
+        phase = PHASE_DONE if s >= self._end_s - _EPS else PHASE_CUTTING
+        return dataclasses.replace(
+            st, phase=phase, t0=t, s0=s, z0=self._z_cut(st.tau0), next_pause_s=i, next_pause_t=j
+        )
+
+    def _transition(self, st: OperatorState, t: float, tlm: list[float]) -> OperatorState:
+        """The phase that follows ``st`` at its end time ``t``."""
+        p, plan, rep = st.phase, self._plan, dataclasses.replace
+        if p == PHASE_APPROACH:
+            return rep(st, phase=PHASE_TOUCHDOWN, t0=t, s0=plan.s_start, z0=plan.approach_height)
+        if p == PHASE_TOUCHDOWN:
+            return self._start_cutting(rep(st, tau0=0.0), t, plan.s_start)
+        if p == PHASE_CUTTING:
+            _, what = self._cutting_events(st)
+            s, z, tau = self._s_at(st, t), self._z_at(st, t), self._tau_at(st, t)
+            if what == "done":
+                return rep(st, phase=PHASE_DONE, t0=t, s0=self._end_s, z0=z, tau0=tau)
+            if what == "s_pause":
+                pause = self._s_pauses[st.next_pause_s]
+                return rep(
+                    st,
+                    phase=PHASE_PAUSED,
+                    t0=t,
+                    s0=pause.at,
+                    z0=z,
+                    tau0=tau,
+                    pause_end=t + pause.duration,
+                    next_pause_s=st.next_pause_s + 1,
+                )
+            pause = self._t_pauses[st.next_pause_t]
+            return rep(
+                st,
+                phase=PHASE_PAUSED,
+                t0=t,
+                s0=s,
+                z0=z,
+                tau0=tau,
+                pause_end=t + pause.duration,
+                next_pause_t=st.next_pause_t + 1,
+            )
+        if p == PHASE_PAUSED:
+            return self._start_cutting(st, t, st.s0)
+        if p == PHASE_STOPPED:
+            if plan.backoff > 0.0:
+                return rep(st, phase=PHASE_BACKING_OFF, t0=t)
+            return rep(st, phase=PHASE_RESUMING, t0=t, resumed=False)
+        if p == PHASE_BACKING_OFF:
+            return rep(st, phase=PHASE_RESUMING, t0=t, s0=st.s0 - plan.backoff, resumed=False)
+        if p == PHASE_RESUMING:
+            if not st.resumed:
+                s = st.s0
+                if tlm[TLM_ABORT] > 0.5:
+                    # The robot's gate is holding it: continue from where it really is.
+                    p_tlm = tlm[TLM_P]
+                    s = self._seam.coords((p_tlm[0], p_tlm[1], p_tlm[2]))[0]
+                return rep(st, s0=s, resume=st.resume + 1, resumed=True)
+            return self._start_cutting(rep(st, resumed=False), t, st.s0)
+        return st
+
+    def _advance(self, st: OperatorState, t: float, tlm: list[float]) -> OperatorState:
+        """Apply every phase change and reaction due at or before ``t``, in time order."""
+        for _ in range(64):  # a bound, not a tuning: a tick crosses a handful of events
+            t_end = self._end_time(st)
+            t_react = st.react_due
+            if t_react <= t + _EPS and st.phase not in (PHASE_CUTTING, PHASE_PAUSED):
+                st = dataclasses.replace(st, react_due=_INF)  # nothing to stop any more
+                t_react = _INF
+            if min(t_end, t_react) > t + _EPS:
+                return st
+            if t_react <= t_end:
+                st = dataclasses.replace(
+                    st,
+                    phase=PHASE_STOPPED,
+                    t0=t_react,
+                    s0=self._s_at(st, t_react),
+                    z0=self._z_at(st, t_react),
+                    tau0=self._tau_at(st, t_react),
+                    react_due=_INF,
+                    t_reacted=t_react,
+                    reactions=st.reactions + 1,
+                )
+            else:
+                st = self._transition(st, t_end, tlm)
+        raise RuntimeError("ScriptedOperator: too many phase changes in one tick")
+
+    def _command(self, st: OperatorState, t: float) -> list[float]:
+        plan, seam = self._plan, self._seam
+        p = st.phase
+        v = (0.0, 0.0, 0.0)
+        mode, f = self._mode, self._f_cut
+        if p == PHASE_APPROACH:
+            mode, f = NORMAL_MODE_POSITION, 0.0
+            a = plan.approach_speed * (t - plan.start_time)
+            if a <= 0.0:
+                pos = self._p_start
+            else:
+                d = self._dir_app
+                pos = tuple(self._p_start[i] + a * d[i] for i in range(3))
+                v = (
+                    plan.approach_speed * d[0],
+                    plan.approach_speed * d[1],
+                    plan.approach_speed * d[2],
+                )
+        elif p == PHASE_TOUCHDOWN:
+            tt = t - st.t0
+            if tt < self._t_descent:
+                mode, f = NORMAL_MODE_POSITION, 0.0
+                pos = seam.point(st.s0, 0.0, plan.approach_height - plan.touchdown_speed * tt)
+                n = seam.n_W
+                v = (
+                    -plan.touchdown_speed * n[0],
+                    -plan.touchdown_speed * n[1],
+                    -plan.touchdown_speed * n[2],
+                )
+            else:
+                pos = seam.point(st.s0, 0.0, self._z_contact)
+                if plan.force_control:
+                    r = (
+                        (tt - self._t_descent) / plan.force_ramp_time
+                        if plan.force_ramp_time > 0
+                        else 1.0
+                    )
+                    f = self._f_cut * (r if r < 1.0 else 1.0)
+                else:
+                    mode, f = NORMAL_MODE_POSITION, 0.0
+        elif p == PHASE_CUTTING:
+            tau = st.tau0 + (t - st.t0)
+            pos = seam.point(st.s0 + plan.cutting_speed * (t - st.t0), 0.0, self._z_cut(tau))
+            v = seam.to_world((plan.cutting_speed, 0.0, self._dz_cut(tau)))
+        elif p == PHASE_BACKING_OFF:
+            pos = seam.point(self._s_at(st, t), 0.0, st.z0)
+            u = seam.u_W
+            v = (-plan.backoff_speed * u[0], -plan.backoff_speed * u[1], -plan.backoff_speed * u[2])
+        else:  # paused, stopped, resuming, done: hold
+            pos = seam.point(st.s0, 0.0, st.z0)
+        out = [0.0] * CMD_SIZE
+        out[CMD_P] = pos
+        out[CMD_V] = v
+        out[CMD_NORMAL_MODE] = mode
+        out[CMD_F_N] = f
+        out[CMD_RESUME] = float(st.resume)
+        return out
+
+    # --- The update -------------------------------------------------------------------------------
+    def _on_tick(self, context: Context, state: State) -> EventStatus:
+        t = context.get_time()
+        tlm = self._tlm_in.Eval(context).tolist()
+        st: OperatorState = context.get_abstract_state(self._op_index).get_value()
+        st = self._advance(st, t, tlm)
+
+        # What the telemetry shows now; a failure is noticed on its first appearance.
+        abort = tlm[TLM_ABORT] > 0.5
+        truth = int(round(tlm[TLM_TRUTH]))
+        seen = (self._plan.react_to_abort and abort and not st.prev_abort) or (
+            self._plan.react_to_video and truth != 0 and truth != st.prev_truth
+        )
+        changes: dict = {}
+        if abort != st.prev_abort or truth != st.prev_truth:
+            changes.update(prev_abort=abort, prev_truth=truth)
+        if seen:
+            changes["t_seen"] = t
+            if st.phase in (PHASE_CUTTING, PHASE_PAUSED) and st.react_due == _INF:
+                changes["react_due"] = t + self._plan.reaction_time
+        if changes:
+            st = dataclasses.replace(st, **changes)
+
+        state.get_mutable_abstract_state(self._op_index).set_value(st)
+        discrete = state.get_mutable_discrete_state()
+        discrete.get_mutable_vector(self._cmd_index).SetFromVector(self._command(st, t))
+        discrete.get_mutable_vector(self._phase_index).SetAtIndex(0, float(st.phase))
+        return EventStatus.Succeeded()
