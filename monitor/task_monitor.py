@@ -60,10 +60,11 @@ _LOW_OBS = Reason.LOW_OBSERVABILITY
 _ANOMALY = Reason.ANOMALY
 _NEGATIVE = Reason.NEGATIVE_ESTIMATE
 _FAULT_REASON = Reason.FAULT
-# The window's running sums are recomputed from the buffer every _REBUILD_EVERY windows of
-# pushes (amortized cost ~1/8 of an operation per sample). Between rebuilds the reference
-# time stays within _REBUILD_EVERY + 1 window spans of every sample, so the sums lose at
-# most ~3 of 16 digits to cancellation, and add/subtract drift cannot accumulate.
+# The window's running sums are recomputed from the buffer every _REBUILD_EVERY wraps of the
+# ring buffer's head (one wrap = one window of pushes; amortized, 1/8 of a sum update per
+# sample). Between rebuilds the reference time stays within _REBUILD_EVERY + 1 window spans
+# of every sample, so the sums lose at most ~3 of 16 digits to cancellation, and the
+# add/subtract drift cannot accumulate.
 _REBUILD_EVERY = 8
 
 
@@ -113,7 +114,7 @@ class TaskMonitor:
         "_kalman", "_g11", "_g12", "_g22", "_q1", "_q2", "_r", "_pmax",
         "_m", "_c", "_p11", "_p12", "_p22",
         "_w", "_bt", "_bf", "_head", "_n", "_st", "_stt", "_sf", "_stf", "_t_ref", "_f_ref",
-        "_pushes", "_slope", "_t_last", "_abort",
+        "_wraps", "_slope", "_t_last", "_abort",
     )
 
     def __init__(self, params: MonitorParams | None = None) -> None:
@@ -247,7 +248,7 @@ class TaskMonitor:
         self._n = 0
         self._st = self._stt = self._sf = self._stf = 0.0
         self._t_ref = self._f_ref = 0.0
-        self._pushes = 0
+        self._wraps = 0
         self._slope = _NAN
 
     def _rebuild_sums(self) -> None:
@@ -258,7 +259,7 @@ class TaskMonitor:
         n*S_tt - S_t^2 does not cancel catastrophically however long the run.
         """
         t, f = self.window_samples()
-        self._pushes = 0
+        self._wraps = 0
         if not t:
             self._st = self._stt = self._sf = self._stf = 0.0
             self._slope = _NAN
@@ -349,15 +350,21 @@ class TaskMonitor:
             st, stt, sf, stf = self._st, self._stt, self._sf, self._stf
         bt[h] = t
         bf[h] = f_n
-        self._head = h + 1 if h + 1 < w else 0
         x = t - tr
         y = f_n - fr
         self._st = st = st + x
         self._stt = stt = stt + x * x
         self._sf = sf = sf + y
         self._stf = stf = stf + x * y
-        self._pushes += 1
-        if self._pushes >= _REBUILD_EVERY * w:
+        h += 1
+        if h < w:
+            self._head = h
+            rebuild = False
+        else:  # the head wraps once per window: count wraps, not pushes (cheaper)
+            self._head = 0
+            self._wraps += 1
+            rebuild = self._wraps >= _REBUILD_EVERY
+        if rebuild:
             self._rebuild_sums()
             slope = self._slope
         elif n == w:

@@ -1,0 +1,83 @@
+"""`mlicut bench {monitor,simulate,campaign}`: performance figures.
+
+``monitor`` is implemented here (diagrams/bench_monitor.py, no Drake). ``simulate`` and
+``campaign`` are dispatched lazily to ``diagrams.bench_simulate.run(args)`` and
+``diagrams.bench_campaign.run(args)``; such a module may also define
+``add_arguments(parser)`` for its options, and must not import pydrake at module import
+time (it is imported when the parser is built).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import importlib.util
+import json
+import sys
+
+TARGET_US = 5.0
+TARGET_RATIO = 3.0
+_DELEGATED = {"simulate": "diagrams.bench_simulate", "campaign": "diagrams.bench_campaign"}
+
+
+def _module_exists(name: str) -> bool:
+    try:
+        return importlib.util.find_spec(name) is not None
+    except ModuleNotFoundError:
+        return False
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Register the bench sub-commands."""
+    sub = parser.add_subparsers(dest="bench", metavar="WHAT", required=True)
+    p = sub.add_parser("monitor", help="us/sample of TaskMonitor.step vs a bare RLS loop")
+    p.add_argument("--samples", type=int, default=200_000, help="samples per run (>= 100000)")
+    p.add_argument("--repeat", type=int, default=5, help="runs; the best is reported")
+    p.add_argument("--estimator", choices=("paper", "kalman", "both"), default="both")
+    p.add_argument("--json", action="store_true", help="print the figures as JSON")
+    for name, module in _DELEGATED.items():
+        q = sub.add_parser(name, help=f"benchmark: {name} (see {module})")
+        if _module_exists(module):
+            mod = importlib.import_module(module)
+            if hasattr(mod, "add_arguments"):
+                mod.add_arguments(q)
+
+
+def _run_monitor(args: argparse.Namespace) -> int:
+    from diagrams.bench_monitor import run_bench
+    from monitor.errors import InputError
+
+    if args.samples < 100_000:
+        raise InputError(f"--samples must be >= 100000, got {args.samples}", field="--samples")
+    if args.repeat < 1:
+        raise InputError(f"--repeat must be >= 1, got {args.repeat}", field="--repeat")
+    kinds = ("paper", "kalman") if args.estimator == "both" else (args.estimator,)
+    results = [run_bench(args.samples, args.repeat, k) for k in kinds]
+    if args.json:
+        print(json.dumps([{"estimator": r.estimator, "samples": r.samples,
+                           "monitor_us_per_sample": r.monitor_us,
+                           "bare_rls_us_per_sample": r.bare_us, "ratio": r.ratio,
+                           "updates": r.updates} for r in results], indent=2))
+        return 0
+    print(f"TaskMonitor.step vs bare eqs. (3)-(5) loop, {args.samples} samples, "
+          f"best of {args.repeat}")
+    for r in results:
+        ok_us = "ok" if r.monitor_us <= TARGET_US else "OVER"
+        ok_ratio = "ok" if r.ratio <= TARGET_RATIO else "OVER"
+        print(f"  {r.estimator:6s}: monitor {r.monitor_us:6.3f} us/sample "
+              f"(target <= {TARGET_US:g}: {ok_us}), bare loop {r.bare_us:6.3f} us/sample, "
+              f"ratio {r.ratio:4.2f} (target <= {TARGET_RATIO:g}: {ok_ratio}); "
+              f"{r.updates} updates")
+    return 0
+
+
+def run(args: argparse.Namespace) -> int:
+    """Dispatch to the chosen benchmark; returns the exit code."""
+    if args.bench == "monitor":
+        return _run_monitor(args)
+    module = _DELEGATED[args.bench]
+    if not _module_exists(module):
+        print(f"mlicut: error: 'bench {args.bench}' is not available yet ({module} does not "
+              f"exist)", file=sys.stderr)
+        return 2
+    return int(importlib.import_module(module).run(args) or 0)
