@@ -22,7 +22,7 @@ Two update laws, selected by ``MonitorParams.estimator``:
   ``MonitorParams.kalman_q``). Bounded covariance: the random walk stops inflating a
   diagonal entry at ``p_max`` (adding a non-negative diagonal keeps P- positive definite),
   and the measurement update only shrinks P in the Loewner order, so every diagonal entry
-  stays <= max(p_max, p0) and |p12| <= sqrt(p11 p22) - whatever the input.
+  stays <= max(p_max, p0) (up to rounding) and |p12| <= sqrt(p11 p22), whatever the input.
 
 Both functions return the proposed new state; the Task Monitor decides whether to accept it
 (it rejects negative or non-finite estimates, keeping the old estimate AND covariance).
