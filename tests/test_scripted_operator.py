@@ -1,0 +1,360 @@
+"""ScriptedOperator: the planned command profile, the late reaction, back-off and resume,
+and the position-mode depth drift."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+
+from systems.scripted_operator import (
+    PHASE_APPROACH,
+    PHASE_BACKING_OFF,
+    PHASE_CUTTING,
+    PHASE_DONE,
+    PHASE_PAUSED,
+    PHASE_RESUMING,
+    PHASE_STOPPED,
+    PHASE_TOUCHDOWN,
+    CutPlan,
+    Pause,
+    ScriptedOperator,
+)
+from systems.seam import Seam
+from systems.signals import (
+    ANOMALY_BUNCHING,
+    CMD_F_N,
+    CMD_NORMAL_MODE,
+    CMD_P,
+    CMD_RESUME,
+    CMD_V,
+    NORMAL_MODE_FORCE,
+    NORMAL_MODE_POSITION,
+    TLM_ABORT,
+    TLM_P,
+    TLM_SIZE,
+    TLM_TRUTH,
+)
+
+T = 0.01
+SEAM = Seam("test", (0.55, -0.1, 0.3), (0.55, 0.25, 0.35), (0.0, 0.0, 1.0))
+
+
+def _run(
+    op: ScriptedOperator, t_end: float, telemetry: Callable[[float], np.ndarray] | None = None
+) -> dict:
+    """Tick by tick: the command and phase right after each tick t_k = k·T."""
+    sim = Simulator(op)
+    ctx = sim.get_mutable_context()
+    port = op.get_telemetry_input_port()
+    last = np.zeros(TLM_SIZE)
+    port.FixValue(ctx, last)
+    ts, cmds, phases = [], [], []
+    for k in range(int(round(t_end / T)) + 1):
+        t = k * T
+        if telemetry is not None:
+            value = telemetry(t)
+            if not np.array_equal(value, last):
+                port.FixValue(ctx, value)  # read by the tick at t
+                last = value
+        sim.AdvanceTo(t + 0.5 * T)
+        ts.append(t)
+        cmds.append(op.get_command_output_port().Eval(ctx).copy())
+        phases.append(int(op.get_phase_output_port().Eval(ctx)[0]))
+    return {"t": np.array(ts), "cmd": np.array(cmds), "phase": np.array(phases), "ctx": ctx}
+
+
+def _s(cmd_row: np.ndarray) -> float:
+    return SEAM.coords(tuple(cmd_row[CMD_P]))[0]
+
+
+def _z(cmd_row: np.ndarray) -> float:
+    return SEAM.coords(tuple(cmd_row[CMD_P]))[2]
+
+
+def test_force_mode_profile_matches_the_plan() -> None:
+    plan = CutPlan(
+        seam=SEAM,
+        s_start=0.01,
+        stop_at=0.06,
+        start_time=0.2,
+        approach_height=0.02,
+        approach_speed=0.02,
+        touchdown_speed=0.01,
+        force_ramp_time=0.5,
+        cutting_speed=0.005,
+        force_set_point=3.0,
+        p_W_start=tuple(np.array(SEAM.point(0.01, 0.0, 0.02)) + [0.012, 0.0, 0.016]),
+        pauses=[Pause(0.03, 1.0), (6.0, 0.5, "time")],
+    )
+    op = ScriptedOperator(plan)
+    np.testing.assert_allclose(op.initial_command()[CMD_P], plan.p_W_start)
+    log = _run(op, 17.0)
+
+    # The plan's timeline, worked out by hand from its fields.
+    p0 = np.array(plan.p_W_start)
+    p_app = np.array(SEAM.point(0.01, 0.0, 0.02))
+    d_app = np.linalg.norm(p_app - p0)  # 0.02 m
+    t1 = 0.2 + d_app / 0.02  # approach done: 1.2 s
+    t2 = t1 + 0.02 / 0.01  # descent done: 3.2 s
+    t3 = t2 + 0.5  # force ramped up, cutting starts: 3.7 s
+    s_tp = 0.01 + 0.005 * (6.0 - t3)  # where the time pause at 6.0 s catches it
+    t4 = 6.5 + (0.03 - s_tp) / 0.005  # s pause at 0.03 m reached
+    t5 = t4 + 1.0
+    t6 = t5 + (0.06 - 0.03) / 0.005  # stop_at reached
+    u, n = np.array(SEAM.u_W), np.array(SEAM.n_W)
+    boundaries = [0.2, t1, t2, t3, 6.0, 6.5, t4, t5, t6]
+
+    def expected(t: float):
+        """(p, v, mode, f, phase) of the plan at time t."""
+        if t < 0.2:
+            return p0, 0 * u, NORMAL_MODE_POSITION, 0.0, PHASE_APPROACH
+        if t < t1:
+            e = (p_app - p0) / d_app
+            return p0 + 0.02 * (t - 0.2) * e, 0.02 * e, NORMAL_MODE_POSITION, 0.0, PHASE_APPROACH
+        if t < t2:
+            p = np.array(SEAM.point(0.01, 0.0, 0.02 - 0.01 * (t - t1)))
+            return p, -0.01 * n, NORMAL_MODE_POSITION, 0.0, PHASE_TOUCHDOWN
+        if t < t3:
+            f = 3.0 * (t - t2) / 0.5
+            return np.array(SEAM.point(0.01)), 0 * u, NORMAL_MODE_FORCE, f, PHASE_TOUCHDOWN
+        for a, b, s_a, moving in (
+            (t3, 6.0, 0.01, True),
+            (6.0, 6.5, s_tp, False),
+            (6.5, t4, s_tp, True),
+            (t4, t5, 0.03, False),
+            (t5, t6, 0.03, True),
+        ):
+            if t < b:
+                if moving:
+                    p = np.array(SEAM.point(s_a + 0.005 * (t - a)))
+                    return p, 0.005 * u, NORMAL_MODE_FORCE, 3.0, PHASE_CUTTING
+                return np.array(SEAM.point(s_a)), 0 * u, NORMAL_MODE_FORCE, 3.0, PHASE_PAUSED
+        return np.array(SEAM.point(0.06)), 0 * u, NORMAL_MODE_FORCE, 3.0, PHASE_DONE
+
+    for t, cmd, phase in zip(log["t"], log["cmd"], log["phase"], strict=True):
+        p, v, mode, f, ph = expected(t)
+        np.testing.assert_allclose(cmd[CMD_P], p, atol=1e-9, err_msg=f"t={t}")
+        if min(abs(t - b) for b in boundaries) < 1e-6:
+            continue  # velocity, mode and phase switch at a boundary tick
+        np.testing.assert_allclose(cmd[CMD_V], v, atol=1e-12, err_msg=f"t={t}")
+        assert cmd[CMD_NORMAL_MODE] == mode, t
+        assert cmd[CMD_F_N] == pytest.approx(f, abs=1e-9), t
+        assert phase == ph, t
+        assert cmd[CMD_RESUME] == 0.0
+    # All phases of a clean cut were visited, in order.
+    seen = [p for i, p in enumerate(log["phase"]) if i == 0 or p != log["phase"][i - 1]]
+    assert seen == [
+        PHASE_APPROACH,
+        PHASE_TOUCHDOWN,
+        PHASE_CUTTING,
+        PHASE_PAUSED,
+        PHASE_CUTTING,
+        PHASE_PAUSED,
+        PHASE_CUTTING,
+        PHASE_DONE,
+    ]
+
+
+def _reaction_plan(**kw) -> CutPlan:
+    base = dict(
+        seam=SEAM,
+        approach_height=0.01,
+        touchdown_speed=0.01,
+        force_ramp_time=0.5,
+        cutting_speed=0.005,
+        reaction_time=1.0,
+        stop_time=0.5,
+        backoff=0.004,
+        backoff_speed=0.004,
+        wait=1.0,
+        resume_hold=0.5,
+    )
+    base.update(kw)
+    return CutPlan(**base)
+
+
+def _telemetry(t_show: float, *, abort: bool, truth: int = 0, p=None, t_clear: float = math.inf):
+    def f(t: float) -> np.ndarray:
+        y = np.zeros(TLM_SIZE)
+        if t_show - 1e-9 <= t < t_clear - 1e-9:
+            y[TLM_ABORT] = 1.0 if abort else 0.0
+            y[TLM_TRUTH] = truth
+            if p is not None:
+                y[TLM_P] = p
+        return y
+
+    return f
+
+
+@pytest.mark.parametrize("via", ["abort", "video"])
+def test_reaction_comes_reaction_time_after_the_telemetry_shows_it(via: str) -> None:
+    # Cutting starts at 1.0 + 0.5 = 1.5 s; the failure appears in the telemetry at 3.0 s.
+    t_show = 3.0
+    plan = _reaction_plan()
+    tlm = _telemetry(t_show, abort=via == "abort", truth=ANOMALY_BUNCHING if via == "video" else 0)
+    op = ScriptedOperator(plan)
+    log = _run(op, 9.0, tlm)
+    t, phase, cmd = log["t"], log["phase"], log["cmd"]
+    t_react = t_show + plan.reaction_time
+    before = (t > 1.6) & (t < t_react - 1e-6)
+    assert np.all(phase[before] == PHASE_CUTTING)  # it keeps cutting while it "reacts"
+    k = int(np.argmax(phase == PHASE_STOPPED))
+    assert t[k] == pytest.approx(t_react, abs=1e-9)
+    assert op.operator_state(log["ctx"]).t_seen == pytest.approx(t_show)
+    assert op.operator_state(log["ctx"]).reactions == 1
+    # Stopped where the plan had got to at the reaction instant.
+    s_react = 0.005 * (t_react - 1.5)
+    assert _s(cmd[k]) == pytest.approx(s_react, abs=1e-9)
+    np.testing.assert_array_equal(cmd[k][CMD_V], 0.0)
+
+
+@pytest.mark.parametrize("resync", [False, True])
+def test_back_off_then_resume_increments_the_counter(resync: bool) -> None:
+    t_show = 3.0
+    plan = _reaction_plan()
+    p_robot = np.array(SEAM.point(0.004))  # where the robot's gate holds it (with abort)
+    if resync:
+        tlm = _telemetry(t_show, abort=True, p=p_robot)
+    else:
+        tlm = _telemetry(t_show, abort=False, truth=ANOMALY_BUNCHING)
+    log = _run(ScriptedOperator(plan), 12.0, tlm)
+    t, phase, cmd = log["t"], log["phase"], log["cmd"]
+    u = np.array(SEAM.u_W)
+
+    t_react = t_show + 1.0
+    t_back = t_react + plan.stop_time  # 4.5
+    t_wait = t_back + plan.backoff / plan.backoff_speed  # 5.5
+    t_resume = t_wait + plan.wait  # 6.5: the counter goes up
+    t_cut = t_resume + plan.resume_hold  # 7.0: cutting again
+    s_react = 0.005 * (t_react - 1.5)
+
+    def at(tq: float) -> int:
+        return int(np.argmin(np.abs(t - tq)))
+
+    assert phase[at(t_react + 0.25)] == PHASE_STOPPED
+    i = at(t_back + 0.5)
+    assert phase[i] == PHASE_BACKING_OFF
+    assert _s(cmd[i]) == pytest.approx(s_react - 0.5 * plan.backoff, abs=1e-9)
+    np.testing.assert_allclose(cmd[i][CMD_V], -plan.backoff_speed * u, atol=1e-12)
+    i = at(t_wait + 0.5)
+    assert phase[i] == PHASE_RESUMING and cmd[i][CMD_RESUME] == 0.0
+    assert _s(cmd[i]) == pytest.approx(s_react - plan.backoff, abs=1e-9)
+    # The counter goes up once, at the end of the wait, and stays up.
+    resume = cmd[:, CMD_RESUME]
+    k = int(np.argmax(resume > 0.5))
+    assert t[k] == pytest.approx(t_resume, abs=1e-9)
+    assert np.all(resume[k:] == 1.0) and np.all(resume[:k] == 0.0)
+    assert phase[at(t_resume + 0.25)] == PHASE_RESUMING
+    # Resumed from the robot's held position (seen in the telemetry) when its gate had
+    # stopped it, else from where its own back-off left it.
+    s_from = SEAM.coords(tuple(p_robot))[0] if resync else s_react - plan.backoff
+    assert _s(cmd[at(t_resume + 0.25)]) == pytest.approx(s_from, abs=1e-9)
+    i = at(t_cut + 1.0)
+    assert phase[i] == PHASE_CUTTING
+    assert _s(cmd[i]) == pytest.approx(s_from + 0.005 * 1.0, abs=1e-9)
+    np.testing.assert_allclose(cmd[i][CMD_V], 0.005 * u, atol=1e-12)
+    # The failure still showing in the telemetry is the same one: no second reaction.
+    assert np.all(phase[t > t_cut + 1e-6] == PHASE_CUTTING)
+
+
+def test_a_new_abort_after_the_resume_triggers_a_new_reaction() -> None:
+    plan = _reaction_plan()
+
+    def tlm(t: float) -> np.ndarray:
+        y = np.zeros(TLM_SIZE)
+        if 3.0 - 1e-9 <= t < 8.0 - 1e-9 or t >= 9.0 - 1e-9:
+            y[TLM_ABORT] = 1.0
+            y[TLM_P] = SEAM.point(0.01)
+        return y
+
+    op = ScriptedOperator(plan)
+    log = _run(op, 12.0, tlm)
+    st = op.operator_state(log["ctx"])
+    assert st.reactions == 2
+    assert st.t_reacted == pytest.approx(10.0)
+    assert log["phase"][np.argmin(np.abs(log["t"] - 10.2))] == PHASE_STOPPED
+
+
+def test_position_mode_depth_varies_within_its_bounds() -> None:
+    depth, var = 0.0015, 0.0007
+    plan = CutPlan(
+        seam=SEAM,
+        force_control=False,
+        depth=depth,
+        depth_variation=var,
+        depth_variation_time=4.0,
+        approach_height=0.01,
+        touchdown_speed=0.01,
+        cutting_speed=0.004,
+        seed=4,
+    )
+    op = ScriptedOperator(plan)
+    log = _run(op, 60.0)
+    t, cmd, phase = log["t"], log["cmd"], log["phase"]
+    cutting = phase == PHASE_CUTTING
+    assert cutting.sum() > 5000
+    d = -np.array([_z(c) for c in cmd[cutting]])
+    assert np.all(d >= depth - var - 1e-12) and np.all(d <= depth + var + 1e-12)
+    assert d.max() - d.min() > var  # it does vary, by a good part of its range
+    assert np.std(d[t[cutting] > t[cutting][0] + 2.0]) > 0.2 * var
+    # The touch-down ends at the mean depth and the drift starts from it: no jump.
+    assert d[0] == pytest.approx(depth, abs=2e-5)
+    assert np.all(np.abs(np.diff(d)) < 1e-5)
+    # Position mode throughout, no force set point.
+    assert np.all(cmd[:, CMD_NORMAL_MODE] == NORMAL_MODE_POSITION)
+    assert np.all(cmd[:, CMD_F_N] == 0.0)
+    # The normal velocity feed-forward is the derivative of the commanded depth.
+    n = np.array(SEAM.n_W)
+    v_n = cmd[cutting][:, CMD_V] @ n
+    np.testing.assert_allclose(v_n[1:-1], np.gradient(-d, T)[1:-1], atol=2e-6)
+    # `depth_at` is the same drift, as a function of the time spent cutting.
+    t_cut0 = (0.01 + depth) / 0.01  # descent from the approach height to z = -depth
+    tc = t[cutting]
+    np.testing.assert_allclose(d, [op.depth_at(x - t_cut0) for x in tc], atol=1e-12)
+
+
+def test_deterministic_per_seed() -> None:
+    kw = dict(seam=SEAM, force_control=False, approach_height=0.005, touchdown_speed=0.01)
+    a = _run(ScriptedOperator(CutPlan(seed=1, **kw)), 12.0)["cmd"]
+    b = _run(ScriptedOperator(CutPlan(seed=1, **kw)), 12.0)["cmd"]
+    c = _run(ScriptedOperator(CutPlan(seed=2, **kw)), 12.0)["cmd"]
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)
+
+
+def test_two_contexts_do_not_interfere() -> None:
+    op = ScriptedOperator(_reaction_plan())
+    sims = [Simulator(op), Simulator(op)]
+    ctxs = [s.get_mutable_context() for s in sims]
+    op.get_telemetry_input_port().FixValue(ctxs[0], np.zeros(TLM_SIZE))
+    op.get_telemetry_input_port().FixValue(ctxs[1], np.zeros(TLM_SIZE))
+    for t in np.arange(0.05, 3.0, 0.05):
+        for s in sims:
+            s.AdvanceTo(t)
+    alarm = np.zeros(TLM_SIZE)
+    alarm[TLM_ABORT] = 1.0
+    op.get_telemetry_input_port().FixValue(ctxs[0], alarm)
+    for t in np.arange(3.0, 6.0, 0.05):
+        for s in sims:
+            s.AdvanceTo(t)
+    assert op.operator_state(ctxs[0]).reactions == 1
+    assert op.operator_state(ctxs[1]).reactions == 0
+    assert op.get_phase_output_port().Eval(ctxs[1])[0] == PHASE_CUTTING
+    solo = _run(ScriptedOperator(_reaction_plan()), 5.94)  # AdvanceTo(5.95) ran ticks to 5.94
+    np.testing.assert_allclose(op.get_command_output_port().Eval(ctxs[1]), solo["cmd"][-1])
+
+
+def test_plan_validation() -> None:
+    with pytest.raises(ValueError):
+        CutPlan(seam=SEAM, cutting_speed=0.0)
+    with pytest.raises(ValueError):
+        CutPlan(seam=SEAM, stop_at=-0.1)
+    with pytest.raises(ValueError):
+        Pause(0.1, 1.0, by="distance")
+    plan = CutPlan(seam=SEAM, pauses=[(0.05, 2.0)])
+    assert plan.pauses == (Pause(0.05, 2.0, "s"),)
+    assert plan.end_s == pytest.approx(SEAM.length)
