@@ -103,8 +103,8 @@ class CutPlan:
         cutting_speed: speed along the seam while cutting (m/s).
         s_start: seam coordinate of the touch-down and start of the cut (m).
         stop_at: seam coordinate where the cut ends (m); None = the seam's end.
-        pauses: planned pauses, `Pause` or (at, duration) tuples (by "s") or
-            (at, duration, by).
+        pauses: planned pauses: `Pause`, (at, duration) tuples (by "s"), (at, duration, by),
+            or any object with ``at`` and ``duration`` (by "s", e.g. a scenario's pause).
         p_W_start: blade-tip position at t = 0, W (m); the approach starts from here so the
             first command matches the robot. None = start at the approach point.
         start_time: the operator holds ``p_W_start`` until this time (s).
@@ -146,14 +146,14 @@ class CutPlan:
     touchdown_speed: float = 0.005
     touchdown_z: float = 0.0
     force_ramp_time: float = 0.5
-    depth: float = 0.0015
-    depth_variation: float = 0.0007
+    depth: float = 0.0006
+    depth_variation: float = 0.0004
     depth_variation_time: float = 4.0
     reaction_time: float = 1.0
     react_to_abort: bool = True
     react_to_video: bool = True
     stop_time: float = 0.5
-    backoff: float = 0.005
+    backoff: float = 0.004
     backoff_speed: float = 0.005
     wait: float = 1.0
     resume_hold: float = 0.5
@@ -162,7 +162,12 @@ class CutPlan:
     def __post_init__(self) -> None:
         pauses = []
         for p in self.pauses:
-            pauses.append(p if isinstance(p, Pause) else Pause(*p))
+            if isinstance(p, Pause):
+                pauses.append(p)
+            elif hasattr(p, "at") and hasattr(p, "duration"):  # e.g. a scenario file's Pause
+                pauses.append(Pause(float(p.at), float(p.duration), getattr(p, "by", "s")))
+            else:
+                pauses.append(Pause(*p))
         object.__setattr__(self, "pauses", tuple(pauses))
         if self.p_W_start is not None:
             object.__setattr__(self, "p_W_start", tuple(float(v) for v in self.p_W_start))
@@ -219,6 +224,15 @@ class OperatorState:
     t_seen: float = _INF  # last time a failure appeared in the telemetry (s)
     t_reacted: float = _INF  # last time the operator reacted (stopped) (s)
     reactions: int = 0  # number of reactions so far
+
+    # Drake clones abstract state (Value[object]) with copy.deepcopy, several times per
+    # update. The object is immutable (frozen, tuples inside), so sharing it is safe, and a
+    # deep copy of the packet queue would cost milliseconds per tick.
+    def __copy__(self):
+        return self
+
+    def __deepcopy__(self, memo: dict):
+        return self
 
 
 class ScriptedOperator(LeafSystem):

@@ -92,6 +92,15 @@ class _LinkState:
     last_good_time: float = 0.0  # receive time of the held packet (s)
     stats: LinkStats = LinkStats()
 
+    # Drake clones abstract state (Value[object]) with copy.deepcopy, several times per
+    # update. The object is immutable (frozen, tuples inside), so sharing it is safe, and a
+    # deep copy of the packet queue would cost milliseconds per tick.
+    def __copy__(self):
+        return self
+
+    def __deepcopy__(self, memo: dict):
+        return self
+
 
 class TeleopChannel(LeafSystem):
     """A one-way packet link with latency, jitter, loss, duplication and sequence numbers.

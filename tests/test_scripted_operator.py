@@ -357,4 +357,9 @@ def test_plan_validation() -> None:
         Pause(0.1, 1.0, by="distance")
     plan = CutPlan(seam=SEAM, pauses=[(0.05, 2.0)])
     assert plan.pauses == (Pause(0.05, 2.0, "s"),)
+
+    class _ScenarioPause:  # what a scenario file gives: at and duration only
+        at, duration = 0.07, 1.5
+
+    assert CutPlan(seam=SEAM, pauses=[_ScenarioPause()]).pauses == (Pause(0.07, 1.5, "s"),)
     assert plan.end_s == pytest.approx(SEAM.length)
