@@ -159,3 +159,24 @@ def test_bench_cli_errors(capsys, monkeypatch):
     monkeypatch.setitem(bench_cmd._DELEGATED, "campaign", "diagrams.no_such_bench_module")
     err = run_error(["bench", "campaign"], capsys)
     assert "not available yet" in err
+
+
+def test_no_drake_or_matplotlib_at_import():
+    # monitor/ is the flight code (numpy + stdlib); command modules must stay cheap to import.
+    import subprocess
+    import sys
+
+    code = ("import sys, monitor, diagrams.commands.replay, diagrams.commands.bench, "
+            "diagrams.bench_monitor, diagrams.report; "
+            "bad = [m for m in sys.modules if m.startswith(('pydrake', 'matplotlib'))]; "
+            "print(bad); sys.exit(1 if bad else 0)")
+    r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_sample_trace_is_what_synth_trace_generates(tmp_path):
+    from diagrams import synth_trace
+
+    assert synth_trace.main([str(tmp_path)]) == 0
+    assert (tmp_path / "sample_trace.csv").read_text() == TRACE.read_text()
+    assert (tmp_path / "sample_labels.csv").read_text() == LABELS.read_text()
