@@ -122,8 +122,10 @@ class TeleopChannel(LeafSystem):
     - ``payload_out`` (size): payload of the last good packet, held between packets and on
       loss; ``initial_payload`` until the first packet arrives. State output port.
     - ``link_outage`` (1): 1.0 when no good packet has been received for more than
-      ``timeout`` seconds (including at start-up, before the first packet can arrive;
-      start-up counts as a reception at t = 0), else 0.0. Evaluated at the packet ticks.
+      ``timeout`` seconds, else 0.0. Evaluated at the packet ticks. Start-up counts as a
+      reception at t = 0, so with ``startup_outage`` (default) an outage is reported from
+      ``timeout`` until the first packet arrives (true: the receiver has nothing newer than
+      its initial value); with ``startup_outage=False`` only after a first packet.
     - ``packet_age`` (1, s): current time minus the send time of the held packet (the
       initial payload counts as sent at t = 0). With a clean link it is ``latency`` right
       after each arrival; it grows while nothing new arrives.
@@ -158,6 +160,7 @@ class TeleopChannel(LeafSystem):
         duplicate: float = 0.0,
         seed: int = 0,
         timeout: float = 0.5,
+        startup_outage: bool = True,
         initial_payload: Sequence[float] | None = None,
     ) -> None:
         """
@@ -170,6 +173,7 @@ class TeleopChannel(LeafSystem):
             duplicate: probability that a packet is delivered twice, in [0, 1].
             seed: seed of the link's counter-based random draws.
             timeout: outage is reported after this long without a good packet (s).
+            startup_outage: report an outage before the first packet has arrived.
             initial_payload: payload held before the first packet arrives (default zeros).
                 Seed it with the first value of the stream: Drake's ``DiscreteTimeDelay``
                 and this channel both start from their initial value, and a zero command
@@ -193,6 +197,7 @@ class TeleopChannel(LeafSystem):
         self._duplicate = float(duplicate)
         self._seed = int(seed)
         self._timeout = float(timeout)
+        self._startup_outage = bool(startup_outage)
         # Arrival-time comparisons tolerate float round-off of k·period (not a modelling
         # choice: a packet due exactly at a tick is delivered at that tick).
         self._eps = 1e-9 + 1e-6 * self._period
@@ -324,6 +329,8 @@ class TeleopChannel(LeafSystem):
             mutable.get_mutable_vector(self._seq_index).SetAtIndex(0, float(accepted[1]))
             mutable.get_mutable_vector(self._send_time_index).SetAtIndex(0, accepted[2])
         outage = 1.0 if t - last_good > self._timeout + self._eps else 0.0
+        if not self._startup_outage and held_seq == 0:
+            outage = 0.0
         mutable.get_mutable_vector(self._outage_index).SetAtIndex(0, outage)
 
         state.get_mutable_abstract_state(self._link_index).set_value(

@@ -146,6 +146,9 @@ def test_outage_raised_after_timeout_and_cleared_on_arrival() -> None:
     assert np.all(outage[t <= 0.5] == 0.0)
     assert np.all(outage[(t > 0.52) & (t < 2.0)] == 1.0)
     assert np.all(outage[t > 2.02] == 0.0)  # packets flowing again
+    # Optionally quiet until the first packet, then the same rule.
+    log = _run(TeleopChannel(3, latency=2.0, timeout=0.5, startup_outage=False), 2.5)
+    assert np.all(log["outage"][0] == 0.0)
     # A dead link stays in outage and holds the initial payload.
     log = _run(TeleopChannel(3, latency=0.1, loss=1.0, initial_payload=[1, 2, 3]), 1.0)
     assert np.all(log["outage"][0][log["t"] > 0.52] == 1.0)
@@ -215,3 +218,21 @@ def test_set_initial_payload_and_validation() -> None:
         TeleopChannel(2, loss=1.5)
     with pytest.raises(ValueError):
         TeleopChannel(2, initial_payload=[1.0])
+
+
+def test_context_clone_evolves_independently() -> None:
+    ch = TeleopChannel(2, latency=0.5)
+    sim = Simulator(ch)
+    ch.get_payload_input_port().FixValue(sim.get_mutable_context(), [1.0, 1.0])
+    sim.AdvanceTo(0.3)
+    assert ch.packets_in_flight(sim.get_context()) == 30  # 0.0 .. 0.29 s
+    clone = sim.get_context().Clone()
+    sim2 = Simulator(ch, clone)
+    ch.get_payload_input_port().FixValue(sim2.get_mutable_context(), [2.0, 2.0])
+    sim.AdvanceTo(1.0)
+    sim2.AdvanceTo(1.0)
+    # The packets in flight at the clone were shared (they are immutable), what came after
+    # was not: the original still delivers 1.0, the clone its own 2.0.
+    np.testing.assert_array_equal(ch.get_payload_output_port().Eval(sim.get_context()), [1, 1])
+    np.testing.assert_array_equal(ch.get_payload_output_port().Eval(sim2.get_context()), [2, 2])
+    assert ch.stats(sim.get_context()) == ch.stats(sim2.get_context())
