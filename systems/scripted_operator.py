@@ -226,8 +226,8 @@ class OperatorState:
     reactions: int = 0  # number of reactions so far
 
     # Drake clones abstract state (Value[object]) with copy.deepcopy, several times per
-    # update. The object is immutable (frozen, tuples inside), so sharing it is safe, and a
-    # deep copy of the packet queue would cost milliseconds per tick.
+    # update. The object is immutable (frozen, plain values), so sharing it is safe and
+    # saves the deep copies (see systems/teleop_channel.py, where they cost ms per tick).
     def __copy__(self):
         return self
 
