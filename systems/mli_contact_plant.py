@@ -20,13 +20,16 @@ Model, per tick (h = period), in seam coordinates (s, y, z) of the blade tip T:
   tape (hooked when it is in the tape slot at or below the surface; unhooked when it leaves
   the slot or rises above `tape_release_height`); above the surface the stretched tape pulls
   it back, f_z = min(0, −k_tape·z − d_tape·ż); below, the MLI pushes as in compression.
-* Along the seam (x). A bristle of stiffness k_st deflects by δ (δ += ṡ·h); the force on the
-  blade is f_x = −clip(k_st·δ + d_st·ṡ, −L⁻, L⁺) with δ clipped to the same limits. Forward
-  (δ > 0) the limit is L⁺ = r(ṡ)·(μ_k(s)·|f_z| + F_c(s)·c + extra), backward L⁻ =
-  r(ṡ)·μ_k(s)·|f_z| (the tape is sheared only ahead of the blade). r is a Stribeck factor,
-  r = 1 + (r_s − 1)·exp(−(ṡ/v_s)²): the static ratio r_s at rest (breakaway), 1 when sliding,
-  so in steady cutting f_x = −(μ_k·|F_n| + F_c) exactly. F_c applies only at the cut front
-  (fresh tape, s ≥ cut_progress − tolerance) and only on the tape (0 ≤ s ≤ seam length).
+* Along the seam (x). An elasto-plastic bristle of stiffness k_st deflects by δ
+  (δ += ṡ·h); the force on the blade is f_x = −clip(k_st·δ + d_st·ṡ, −L⁻, L⁺) with δ
+  clipped to the same limits. Forward (δ > 0) the kinetic limit is
+  L⁺ = μ_k(s)·|f_z| + F_c(s)·c + extra, backward L⁻ = μ_k(s)·|f_z| (the tape is sheared
+  only ahead of the blade). Sticking, both limits are × `static_ratio`; when the bristle
+  saturates the blade breaks away (sliding flag set, limits drop to kinetic); it sticks
+  again once the bristle is unsaturated and |ṡ| < `stick_velocity`. So at rest the blade
+  holds up to the breakaway force, and in steady cutting f_x = −(μ_k·|F_n| + F_c) exactly.
+  F_c applies only at the cut front (fresh tape, s ≥ cut_progress − tolerance) and only on
+  the tape (0 ≤ s ≤ seam length); c is the tearing/slipping loss factor.
 * Lateral (y). While the blade is in contact and inside the slot (|y| < tape_width/2) the
   cut slot holds it: f_y = −k_y·y − d_y·ẏ.
 * Cut progress: the furthest s reached while cutting (in contact, in the slot, moving
@@ -94,13 +97,14 @@ DEFAULT_MAGNITUDE = {"bunching": 4.0, "sinking": 4.0, "hard_obstruction": 5.0e4,
 _MAX_BARRIER_STIFFNESS = 1.0e5  # N/m; penalty contact stiffer than this diverges at 1 ms
 
 # Layout of the internal discrete state group:
-# [δ (m), hooked (0/1), cut progress (m), 1 + index of the truth anomaly (0 = none),
+# [δ (m), hooked (0/1), sliding (0/1), cut progress (m), 1 + index of the truth anomaly (0 = none),
 #  onset_i (s, +inf until fired)..., barrier s_b of anomaly i (m, NaN until placed)...].
 _I_DELTA = 0
 _I_HOOKED = 1
-_I_PROGRESS = 2
-_I_TRUTH = 3
-_I_ONSET0 = 4
+_I_SLIDING = 2
+_I_PROGRESS = 3
+_I_TRUTH = 4
+_I_ONSET0 = 5
 
 
 @dataclass(frozen=True)
@@ -114,7 +118,8 @@ class MaterialParams:
         F_c_amplitude: largest deviation of F_c from its mean along the seam (N).
         correlation_length: length over which μ_k and F_c vary along the seam (m).
         static_ratio: breakaway force / kinetic force at rest (–, ≥ 1).
-        stribeck_velocity: speed over which the static excess decays (m/s).
+        stick_velocity: a sliding blade sticks again once its bristle is no longer
+            saturated and it moves slower than this (m/s).
         stick_stiffness: bristle (pre-sliding) stiffness along the seam (N/m).
         stick_damping: bristle damping while sticking (N·s/m).
         normal_stiffness: MLI normal stiffness (N/m); soft: 3 N presses ≈ 1 mm.
@@ -143,9 +148,9 @@ class MaterialParams:
     F_c_amplitude: float = 1.0
     correlation_length: float = 0.05
     static_ratio: float = 1.3
-    stribeck_velocity: float = 5.0e-4
+    stick_velocity: float = 1.0e-3
     stick_stiffness: float = 2.0e4
-    stick_damping: float = 50.0
+    stick_damping: float = 150.0
     normal_stiffness: float = 3.0e3
     normal_damping: float = 30.0
     tape_stiffness: float = 1.5e3
@@ -173,7 +178,7 @@ class MaterialParams:
         for name in nonneg:
             if getattr(self, name) < 0.0:
                 raise ValueError(f"MaterialParams.{name} must be >= 0")
-        positive = ("correlation_length", "stribeck_velocity", "stick_stiffness",
+        positive = ("correlation_length", "stick_velocity", "stick_stiffness",
                     "normal_stiffness", "tape_stiffness", "tape_release_height",
                     "surface_half_width", "obstruction_height", "sink_reference_depth")
         for name in positive:
@@ -379,8 +384,6 @@ class MliContactPlant(LeafSystem):
         mu = m.mu_k_mean + m.mu_k_amplitude * _smooth_profile(rng, n, ds, m.correlation_length)
         fc = m.F_c_mean + m.F_c_amplitude * _smooth_profile(rng, n, ds, m.correlation_length)
         self._ds = ds
-        self._inv_vs = 1.0 / m.stribeck_velocity
-        self._static_excess = m.static_ratio - 1.0
         self._inv_ds = 1.0 / ds
         self._n_grid = n
         self._mu_grid = mu.tolist()
@@ -423,8 +426,12 @@ class MliContactPlant(LeafSystem):
         self._force_T_state = self.DeclareDiscreteState(3)
         self._tip_state = self.DeclareDiscreteState(6)
         self._progress_state = self.DeclareDiscreteState(1)
-        self._truth_state = self.DeclareDiscreteState(2)
-        internal0 = [0.0, 0.0, 0.0, 0.0]
+        # An anomaly scheduled at t = 0 shows in the initial truth already.
+        first = next((i for i, a in enumerate(anomalies) if a.start == 0.0), -1)
+        truth0 = [0.0, 0.0] if first < 0 else [float(SCORED_KIND[anomalies[first].kind]),
+                                                float(MECHANISM_CODES[anomalies[first].kind])]
+        self._truth_state = self.DeclareDiscreteState(np.array(truth0))
+        internal0 = [0.0, 0.0, 0.0, 0.0, first + 1.0]
         internal0 += [a.start if a.start is not None else math.inf for a in anomalies]
         internal0 += [math.nan] * self._n_anom
         self._internal_state = self.DeclareDiscreteState(np.array(internal0))
@@ -508,7 +515,9 @@ class MliContactPlant(LeafSystem):
 
     # ------------------------------------------------------------------ the tick
     def _update(self, context: Context, state: State) -> EventStatus:
-        t = context.get_time()
+        # The update at time t produces the state at t + h (x[n+1] = f(x[n])), so the
+        # schedule is evaluated at t + h: a logger then sees the truth of its own time.
+        t = context.get_time() + self._h
         m = self._material
         plant = self._plant
         pc = self._scratch.get_mutable_cache_entry_value(context).GetMutableValueOrThrow()
@@ -623,16 +632,28 @@ class MliContactPlant(LeafSystem):
             fresh = in_slot and 0.0 <= s <= self._length and s >= progress - m.cut_front_tolerance
             if fresh:
                 fwd += self._interp(self._fc_grid, s) * (1.0 - tear) * (1.0 - slip_fc)
-            q = sd * self._inv_vs
-            r = 1.0 + self._static_excess * math.exp(-q * q)  # Stribeck: static at rest
-            lim_p = r * fwd
-            lim_m = r * fric
+            # Elasto-plastic bristle with a stick/slip flag: sticking, it holds up to the
+            # static limit (static_ratio × kinetic); when it saturates it breaks away and
+            # the limit drops to the kinetic one; it sticks again once unsaturated and slow.
+            sliding = internal[_I_SLIDING] > 0.5
+            scale = 1.0 if sliding else m.static_ratio
+            lim_p = scale * fwd
+            lim_m = scale * fric
             kst = m.stick_stiffness
             delta = internal[_I_DELTA] + sd * self._h
             if kst * delta > lim_p:
+                if not sliding:
+                    sliding = True
+                    lim_p, lim_m = fwd, fric
                 delta = lim_p / kst
             elif kst * delta < -lim_m:
+                if not sliding:
+                    sliding = True
+                    lim_p, lim_m = fwd, fric
                 delta = -lim_m / kst
+            elif sliding and -m.stick_velocity < sd < m.stick_velocity:
+                sliding = False
+            internal[_I_SLIDING] = 1.0 if sliding else 0.0
             ft = kst * delta + m.stick_damping * sd
             if ft > lim_p:
                 ft = lim_p
@@ -643,6 +664,8 @@ class MliContactPlant(LeafSystem):
                 fy = -(1.0 - slip_slot) * (m.lateral_stiffness * y + m.lateral_damping * yd)
             if (fresh and sd > 0.0 and s > progress and tear == 0.0 and slip_slot == 0.0):
                 progress = s if s < self._length else self._length
+        else:
+            internal[_I_SLIDING] = 0.0
         if k_bar > 0.0 and s > s_bar and z < m.obstruction_height and on_surface:
             fb = k_bar * (s - s_bar) + m.obstruction_damping * sd
             if fb > 0.0:
