@@ -17,8 +17,6 @@ from monitor.errors import InputError
 COMMANDS: dict[str, str] = {
     "simulate": "simulate a full teleoperated cut (default scenario without arguments)",
     "replay": "run the Task Monitor on a recorded force trace (CSV)",
-    "evaluate": "run a campaign of simulated trials and score the monitor (Tables III-V)",
-    "tune": "sweep monitor parameters over a campaign's logs, report the FP-FN trade-off",
     "bench": "benchmarks: monitor, simulate, campaign",
 }
 

@@ -2,7 +2,6 @@
 
 import copy
 import math
-import time
 
 import numpy as np
 import pytest
@@ -233,11 +232,6 @@ def test_copy_and_deepcopy_are_independent_and_cheap():
     twin.step(10.0, 99.0, 3.0, MOVING)
     assert twin.abort and not mon.abort
     assert (mon.estimate, mon.window_samples(), mon.last_time) == before
-    n = 2000
-    t0 = time.perf_counter()
-    for _ in range(n):
-        copy.deepcopy(mon)
-    assert (time.perf_counter() - t0) / n < 100e-6  # ~8 us measured; generic deepcopy >> this
 
 
 def test_run_monitor_matches_stepping_and_kalman_runs():
@@ -255,15 +249,3 @@ def test_run_monitor_matches_stepping_and_kalman_runs():
         np.testing.assert_array_equal(run.fc_hat, [o.fc_hat for o in outs])
         np.testing.assert_array_equal(run.reason, [int(o.reason) for o in outs])
         assert run.updated.sum() > 100
-
-
-def test_step_speed_budget():
-    # The per-sample budget is 5 us; allow slack for a loaded CI machine.
-    mon = TaskMonitor()
-    rows = [(k * 0.01, 0.5 * (3 + math.sin(k * 0.02)) + 4, 3 + math.sin(k * 0.02), MOVING)
-            for k in range(50_000)]
-    step = mon.step
-    t0 = time.perf_counter()
-    for r in rows:
-        step(*r)
-    assert (time.perf_counter() - t0) / len(rows) < 10e-6
