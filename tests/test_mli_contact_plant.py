@@ -438,7 +438,6 @@ def test_hard_obstruction_stops_motion():
 def test_hard_obstruction_at_seam_position():
     a = AnomalySpec("hard_obstruction", at_s=0.02, duration=1.0)
     run = simulate(cutting_law(), 3.5, anomalies=[a])
-    onset = run.mli  # noqa: F841
     active = run.truth[1] == MECHANISM_CODES["hard_obstruction"]
     assert active.any()
     assert np.all(run.tip[0][active] < 0.02 + 1e-3)  # held at the wire at s = 0.02 m
