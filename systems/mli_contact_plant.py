@@ -56,6 +56,15 @@ ramp over `ramp` seconds if gradual) and active on [onset, onset + duration):
 
 Ground truth (`anomaly_truth`): [scored kind per systems/signals.py, mechanism code per
 MECHANISM_CODES], from the first active anomaly in schedule order.
+
+Timing: the update at tick t reads the plant state at t and writes the state this system
+holds from t + h on (x[n+1] = f(x[n])); the schedule is evaluated at t + h so that the truth
+a logger sees at time T is the schedule at T. The plant's own step at t reads the force
+written at t − h: the contact force lags the motion by one tick, which the stiffness and
+damping defaults tolerate at 1 ms (checked down to ≈0.3 kg effective cutter mass).
+
+Cut progress is the cut front: the furthest point cut. A stretch slid over during slipping or
+tearing is not cut, but once cutting resumes beyond it the front jumps to the blade.
 """
 
 from __future__ import annotations
