@@ -352,21 +352,22 @@ class HybridForceController(LeafSystem):
         xl = x.tolist()
         V = (J @ x[7:]).tolist()  # [ω_WT; v_WT] in W
         R0, R1, R2 = X_WT.GetAsMatrix34().tolist()  # rows [R_WT | p_WT]
-        p = (R0[3], R1[3], R2[3])
 
-        u, w, n = self._u, self._w, self._n
+        u0, u1, u2 = self._u
+        w0, w1, w2 = self._w
+        n0, n1, n2 = self._n
         # Position and velocity errors, expressed in S.
-        ex, ey, ez = cmd[0] - p[0], cmd[1] - p[1], cmd[2] - p[2]
+        ex, ey, ez = cmd[0] - R0[3], cmd[1] - R1[3], cmd[2] - R2[3]
         evx, evy, evz = cmd[3] - V[3], cmd[4] - V[4], cmd[5] - V[5]
-        es_x = ex * u[0] + ey * u[1] + ez * u[2]
-        es_y = ex * w[0] + ey * w[1] + ez * w[2]
-        es_z = ex * n[0] + ey * n[1] + ez * n[2]
+        es_x = ex * u0 + ey * u1 + ez * u2
+        es_y = ex * w0 + ey * w1 + ez * w2
+        es_z = ex * n0 + ey * n1 + ez * n2
 
         # Seam plane: PID, integral clamped (anti-windup).
         ix = _clamp(ctrl[_IX] + ki_p_dt * es_x, i_p_max)
         iy = _clamp(ctrl[_IY] + ki_p_dt * es_y, i_p_max)
-        fx = kp_p * es_x + kd_p * (evx * u[0] + evy * u[1] + evz * u[2]) + ix
-        fy = kp_p * es_y + kd_p * (evx * w[0] + evy * w[1] + evz * w[2]) + iy
+        fx = kp_p * es_x + kd_p * (evx * u0 + evy * u1 + evz * u2) + ix
+        fy = kp_p * es_y + kd_p * (evx * w0 + evy * w1 + evz * w2) + iy
 
         gexc = ctrl[_GEXC]
         if cmd[CMD_NORMAL_MODE] > 0.5:  # force mode
@@ -386,13 +387,13 @@ class HybridForceController(LeafSystem):
             if f_m > f_contact or f_m < -f_contact:
                 i_f = _clamp(i_f + kf_i_dt * e_f, f_i_max)
             f_push = f_d + kf_p * e_f + i_f  # force of the blade ON the MLI, along -n
-            fz = -f_push - kd_n * (V[3] * n[0] + V[4] * n[1] + V[5] * n[2])
+            fz = -f_push - kd_n * (V[3] * n0 + V[4] * n1 + V[5] * n2)
             iz = 0.0
         else:  # position mode: the operator sets the depth
             f_d = 0.0
             i_f = 0.0
             iz = _clamp(ctrl[_IZ] + ki_n_dt * es_z, i_n_max)
-            fz = kp_n * es_z + kd_n * (evx * n[0] + evy * n[1] + evz * n[2]) + iz
+            fz = kp_n * es_z + kd_n * (evx * n0 + evy * n1 + evz * n2) + iz
 
         # Orientation: e = ½ Σ_i r_i × d_i (r_i, d_i columns of R_WT, R_WT_des) is
         # sin(θ)·axis for a rotation θ about `axis`: exact direction, bounded magnitude.
@@ -414,25 +415,22 @@ class HybridForceController(LeafSystem):
             kp_r_half * mx - kd_r * V[0],
             kp_r_half * my - kd_r * V[1],
             kp_r_half * mz - kd_r * V[2],
-            fx * u[0] + fy * w[0] + fz * n[0],
-            fx * u[1] + fy * w[1] + fz * n[1],
-            fx * u[2] + fy * w[2] + fz * n[2],
+            fx * u0 + fy * w0 + fz * n0,
+            fx * u1 + fy * w1 + fz * n1,
+            fx * u2 + fy * w2 + fz * n2,
         ))
         tau_task = (J.T @ wrench).tolist()
 
         # Posture on the one-dimensional null space of J: direction nv (unit) solves
         # J nv = 0; the static projector is nv nvᵀ (its sign does not matter).
-        q_post = self._q_posture_list
+        vl = xl[7:]
         dot = 0.0
-        for i in range(7):
-            dot += nv[i] * (kp_post * (q_post[i] - xl[i]) - kd_post * xl[7 + i])
-
-        lim = self._tau_max
-        out = [0.0] * 7
-        for i in range(7):
-            t = tau_task[i] - tau_g[i] - kd_j * xl[7 + i] + nv[i] * dot
-            li = lim[i]
-            out[i] = li if t > li else (-li if t < -li else t)
+        for ni, qp, qi, vi in zip(nv, self._q_posture_list, xl, vl, strict=False):
+            dot += ni * (kp_post * (qp - qi) - kd_post * vi)
+        out = []
+        for tt, tg, vi, ni, li in zip(tau_task, tau_g, vl, nv, self._tau_max, strict=False):
+            t = tt - tg - kd_j * vi + ni * dot
+            out.append(li if t > li else (-li if t < -li else t))
         discrete_state.set_value(self._tau_index, out)
         discrete_state.set_value(self._ctrl_index, [ix, iy, iz, i_f, gexc, f_d, *nv, *tau_g])
         return EventStatus.Succeeded()
