@@ -67,7 +67,7 @@ class AnomalySpec:
     start: float | None = None  # s of simulated time
     at: float | None = None  # m along the seam
     duration: float = 3.0  # s
-    magnitude: float = 1.0  # kind-specific; see systems/mli_contact_plant.py
+    magnitude: float | None = None  # kind-specific; None: the contact plant's default
     onset: str = "sudden"
     ramp: float = 0.0  # s, for gradual onsets
 

@@ -62,7 +62,8 @@ class GroundTaskModel(LeafSystem):
 
     def _step(self, context, discrete_state) -> None:
         plant = self._plant
-        plant_context = self._scratch.get_mutable_cache_entry_value(context).GetMutableValueOrThrow()
+        entry = self._scratch.get_mutable_cache_entry_value(context)
+        plant_context = entry.GetMutableValueOrThrow()
         q = context.get_discrete_state(self._q_index).get_value().copy()
         plant.SetPositions(plant_context, q)
         world = plant.world_frame()

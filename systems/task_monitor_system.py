@@ -8,7 +8,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
-from monitor import MonitorParams, TaskMonitor
+from monitor import MonitorParams, Reason, TaskMonitor
 
 # Layout of the `monitor_output` port (and of the discrete state group behind it).
 OUT_CONDITION = 0  # monitor.Condition code
@@ -48,6 +48,7 @@ class TaskMonitorSystem(LeafSystem):
         - abort
         - condition
         - monitor_output
+        - low_observability
 
     - cutter_wrench_measured: 3, force on the blade measured by the F/T sensor, expressed
       in the blade-tip frame T (N). F_t = -f_x (along the cut, + opposing motion),
@@ -65,11 +66,16 @@ class TaskMonitorSystem(LeafSystem):
     - condition: 1, monitor.Condition code (0 NORMAL, 1 BUNCHING, 2 TEARING, 3 SLIDING,
       4 FAULT).
     - monitor_output: OUT_SIZE, every per-sample output (see OUT_* in this module).
+    - low_observability: 1, 1.0 while the estimator is throttled for low observability
+      (drives the controller's optional force-set-point excitation).
 
     All outputs are state output ports: readers cost no Python callback.
     """
 
-    def __init__(self, params: MonitorParams | None = None, *, period: float = 0.01) -> None:
+    def __init__(self, params: MonitorParams | None = None, *, period: float = 0.01,
+                 offset: float = 0.0) -> None:
+        """`period`: sampling period (s); `offset`: time of the first sample (s), e.g. one
+        plant step after the force sensor samples, so the monitor sees the fresh sample."""
         super().__init__()
         params = params or MonitorParams()
         self._period = float(period)
@@ -88,10 +94,13 @@ class TaskMonitorSystem(LeafSystem):
         self._out_index = self.DeclareDiscreteState(initial)
         self._abort_index = self.DeclareDiscreteState(1)
         self._condition_index = self.DeclareDiscreteState(1)
-        self.DeclarePeriodicUnrestrictedUpdateEvent(self._period, 0.0, self._update)
+        self._low_obs_index = self.DeclareDiscreteState(1)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(self._period, float(offset), self._update)
         self._abort_port = self.DeclareStateOutputPort("abort", self._abort_index)
         self._condition_port = self.DeclareStateOutputPort("condition", self._condition_index)
         self._output_port = self.DeclareStateOutputPort("monitor_output", self._out_index)
+        self._low_obs_port = self.DeclareStateOutputPort("low_observability",
+                                                         self._low_obs_index)
 
     # Port accessors.
     def get_cutter_wrench_measured_input_port(self):
@@ -117,6 +126,9 @@ class TaskMonitorSystem(LeafSystem):
 
     def get_monitor_output_port(self):
         return self._output_port
+
+    def get_low_observability_output_port(self):
+        return self._low_obs_port
 
     @property
     def period(self) -> float:
@@ -147,6 +159,8 @@ class TaskMonitorSystem(LeafSystem):
         state.get_mutable_discrete_state(self._abort_index).set_value([values[OUT_ABORT]])
         state.get_mutable_discrete_state(self._condition_index).set_value(
             [values[OUT_CONDITION]])
+        state.get_mutable_discrete_state(self._low_obs_index).set_value(
+            [1.0 if out.reason == Reason.LOW_OBSERVABILITY else 0.0])
 
     @staticmethod
     def _apply_overrides(monitor: TaskMonitor, values: np.ndarray) -> None:

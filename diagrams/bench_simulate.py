@@ -1,0 +1,85 @@
+"""`mlicut bench simulate`: real-time factor of the full cut against a C++-only floor.
+
+Both run in this process, one after the other, on the same MultibodyPlant (WAM, cutter,
+panel at the same time step): the floor drives it with Drake's C++
+InverseDynamicsController and no Python system at all, so the ratio says what our Python
+systems cost on top of the plant.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import time
+from pathlib import Path
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--scenario", default="default", help="scenario name or path")
+    p.add_argument("--duration", type=float, default=None,
+                   help="simulated seconds of each run (default: the scenario's)")
+    p.add_argument("--record", action="store_true",
+                   help="include the Meshcat recording in the timed run (off by default)")
+    p.add_argument("--json", type=Path, default=None, help="also write the figures here")
+
+
+def floor_rtf(duration: float, time_step: float) -> float:
+    """Real-time factor of the plant under a C++ InverseDynamicsController holding q0."""
+    import numpy as np
+    from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.controllers import InverseDynamicsController
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    from diagrams.scene import add_scene
+
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlantSceneGraph(builder, time_step=time_step)
+    handles = add_scene(plant)
+    plant.Finalize()
+    n = plant.num_positions()
+    q0 = np.asarray(handles.q0, dtype=float)
+    controller = builder.AddNamedSystem("floor_controller", InverseDynamicsController(
+        plant, kp=np.full(n, 100.0), ki=np.full(n, 1.0), kd=np.full(n, 20.0),
+        has_reference_acceleration=False))
+    target = builder.AddNamedSystem("target", ConstantVectorSource(np.concatenate((q0, 0 * q0))))
+    builder.Connect(plant.get_state_output_port(), controller.get_input_port_estimated_state())
+    builder.Connect(target.get_output_port(), controller.get_input_port_desired_state())
+    builder.Connect(controller.get_output_port_control(), plant.get_actuation_input_port())
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    plant.SetPositions(plant.GetMyMutableContextFromRoot(simulator.get_mutable_context()), q0)
+    simulator.Initialize()
+    t0 = time.perf_counter()
+    simulator.AdvanceTo(duration)
+    return duration / (time.perf_counter() - t0)
+
+
+def run(args: argparse.Namespace) -> int:
+    from diagrams.scenario import load_scenario
+    from diagrams.simulate import run_cut
+
+    scenario = load_scenario(args.scenario)
+    if args.duration is not None:
+        scenario = scenario.with_duration(args.duration)
+    with tempfile.TemporaryDirectory() as tmp:
+        result = run_cut(scenario, Path(tmp) / "run", record=args.record)
+    full = result.summary["real_time_factor"]
+    floor = floor_rtf(scenario.duration, time_step=0.001)
+    figures = {
+        "scenario": scenario.name,
+        "simulated_s": scenario.duration,
+        "full_diagram_rtf": round(full, 2),
+        "floor_rtf": round(floor, 2),
+        "full_over_floor": round(full / floor, 3),
+        "recording": bool(args.record),
+    }
+    print(f"full cut ({scenario.name}, {scenario.duration:.0f} s simulated, headless"
+          f"{', recorded' if args.record else ''}): {full:.2f}x real time")
+    print(f"floor (same plant, C++ InverseDynamicsController only): {floor:.2f}x real time")
+    print(f"ratio full/floor: {full / floor:.2f}   target: >= 5x real time (< 3x is a defect)")
+    if args.json is not None:
+        args.json.write_text(json.dumps(figures, indent=2) + "\n")
+    return 0

@@ -1,0 +1,390 @@
+"""The whole teleoperated cut as one Diagram: ground side, link, robot, world, monitor.
+
+    ground                      link (delay)             orbit
+    ScriptedOperator ─┬─> uplink ─────────────> MotionGate ─> HybridForceController ─> plant
+      ^               └─> GroundTaskModel (ghost)   ^ abort        ^ force              │
+      │                                             │              │                    v
+      └──────── downlink <── telemetry <── TaskMonitorSystem <── ForceSensor <── MliContactPlant
+
+Only the robot side acts at once on a failure; the operator sees it a downlink delay later
+and adds a reaction time. Every signal crossing the link goes through a TeleopChannel.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from pydrake.geometry import (
+    CollisionFilterDeclaration,
+    GeometrySet,
+    IllustrationProperties,
+    MeshcatVisualizer,
+    MeshcatVisualizerParams,
+    Rgba,
+    Role,
+    RoleAssign,
+)
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder
+from pydrake.systems.primitives import (
+    Adder,
+    AffineSystem,
+    ConstantVectorSource,
+    Demultiplexer,
+    LogVectorOutput,
+    MatrixGain,
+    Multiplexer,
+    VectorLogSink,
+)
+from pydrake.systems.rendering import MultibodyPositionToGeometryPose
+
+from diagrams.scenario import Scenario
+from diagrams.scene import SceneHandles, _add_arm_and_cutter, add_scene
+from monitor import MonitorParams
+from systems.force_sensor import ForceSensor
+from systems.ground_task_model import GroundTaskModel
+from systems.hybrid_force_controller import HybridForceController
+from systems.meshcat_overlay import MeshcatOverlay
+from systems.mli_contact_plant import AnomalySpec, MaterialParams, MliContactPlant
+from systems.motion_gate import MotionGate
+from systems.scripted_operator import CutPlan, ScriptedOperator
+from systems.seam import Seam
+from systems.signals import (
+    CMD_RESUME,
+    CMD_SIZE,
+    TLM_ABORT,
+    TLM_CONDITION,
+    TLM_F_N,
+    TLM_F_T,
+    TLM_P,
+    TLM_SIZE,
+    TLM_TRUTH,
+)
+from systems.task_monitor_system import (
+    OUT_ABORT,
+    OUT_CONDITION,
+    OUT_F_N,
+    OUT_F_T,
+    OUT_SIZE,
+    TaskMonitorSystem,
+)
+from systems.teleop_channel import TeleopChannel
+
+PLANT_STEP = 1e-3  # s; the penalty contact and the controller run at this step
+MONITOR_PERIOD = 0.01  # s; the paper's 100 Hz force sampling
+LOG_PERIOD = 0.01  # s
+APPROACH_HEIGHT = 0.02  # m above the seam start where the arm begins
+# Sampling order inside each 10 ms: the sensor samples at k·T, the monitor processes that
+# sample one plant step later, and the gate acts one step after the monitor.
+MONITOR_OFFSET = PLANT_STEP
+GATE_OFFSET = 2 * PLANT_STEP
+
+
+@dataclass
+class TeleopCut:
+    """The built Diagram and the handles callers need."""
+
+    diagram: Diagram
+    plant: MultibodyPlant
+    scene: SceneHandles
+    seam: Seam
+    scenario: Scenario
+    monitor_params: MonitorParams
+    log_sink: VectorLogSink
+    q0: np.ndarray
+    horizon: float  # s after an onset over which travel and peak force are measured
+    meshcat: Any = None
+    systems: dict[str, Any] = field(default_factory=dict)
+
+    def initialize(self, root_context: Context) -> None:
+        """Put the arm at its start configuration in `root_context`."""
+        plant_context = self.plant.GetMyMutableContextFromRoot(root_context)
+        self.plant.SetPositions(plant_context, self.scene.wam, self.q0)
+        self.plant.SetVelocities(plant_context, self.scene.wam, np.zeros(7))
+
+
+def cut_plan(scenario: Scenario, seam: Seam, p_W_start) -> CutPlan:
+    """The operator's plan from the scenario's [cut] and [operator] sections."""
+    cut, op = scenario.cut, scenario.operator
+    sign = -1.0 if cut.strategy == "tension" else 1.0
+    return CutPlan(
+        seam=seam,
+        force_control=cut.force_control,
+        force_set_point=sign * cut.force_setpoint,
+        cutting_speed=cut.speed,
+        s_start=cut.start,
+        stop_at=(cut.start + cut.length) if cut.length > 0 else None,
+        pauses=cut.pauses,
+        p_W_start=tuple(float(x) for x in p_W_start),
+        approach_height=APPROACH_HEIGHT,
+        depth=sign * cut.depth,
+        depth_variation=cut.depth_variation,
+        reaction_time=op.reaction_time,
+        backoff=op.backoff,
+        wait=op.resume_wait,
+        seed=scenario.seed,
+    )
+
+
+def contact_anomalies(scenario: Scenario) -> list[AnomalySpec]:
+    """The scenario's anomaly schedule in the contact plant's terms."""
+    out = []
+    for a in scenario.anomalies:
+        kw: dict[str, Any] = {"kind": a.kind, "duration": a.duration, "onset": a.onset,
+                              "ramp": a.ramp}
+        if a.start is not None:
+            kw["start"] = a.start
+        else:
+            kw["at_s"] = a.at
+        if a.magnitude is not None:
+            kw["magnitude"] = a.magnitude
+        out.append(AnomalySpec(**kw))
+    return out
+
+
+def _selector(rows: int, cols: int, pairs: list[tuple[int, int]]) -> np.ndarray:
+    """A 0/1 matrix with M[r, c] = 1 for each (r, c): picks entries of a vector."""
+    m = np.zeros((rows, cols))
+    for r, c in pairs:
+        m[r, c] = 1.0
+    return m
+
+
+def _make_ghost(builder: DiagramBuilder, scene_graph, q0: np.ndarray):
+    """A kinematic copy of the arm and tool, drawn translucent, never simulated."""
+    ghost = MultibodyPlant(0.0)
+    ghost.RegisterAsSourceForSceneGraph(scene_graph)
+    _add_arm_and_cutter(ghost)
+    ghost.Finalize()
+    source = ghost.get_source_id()
+    inspector = scene_graph.model_inspector()
+    for gid in inspector.GetAllGeometryIds():
+        if inspector.GetOwningSourceId(gid) != source:
+            continue
+        if inspector.GetProximityProperties(gid) is not None:
+            scene_graph.RemoveRole(source, gid, Role.kProximity)
+        if inspector.GetPerceptionProperties(gid) is not None:
+            scene_graph.RemoveRole(source, gid, Role.kPerception)
+        if inspector.GetIllustrationProperties(gid) is not None:
+            props = IllustrationProperties()
+            props.AddProperty("phong", "diffuse", Rgba(0.3, 0.6, 1.0, 0.25))
+            scene_graph.AssignRole(source, gid, props, RoleAssign.kReplace)
+    to_pose = builder.AddNamedSystem("ghost_geometry", MultibodyPositionToGeometryPose(ghost))
+    builder.Connect(to_pose.get_output_port(), scene_graph.get_source_pose_port(source))
+    return ghost, to_pose
+
+
+def make_teleop_cut(*, scenario: Scenario, monitor_enabled: bool = True, meshcat=None,
+                    live: bool = False) -> TeleopCut:
+    """Build the Diagram of one teleoperated cut.
+
+    Args:
+        scenario: the cut (see diagrams.scenario).
+        monitor_enabled: False flies without the on-board Task Monitor's abort: it still runs
+            and is logged, but the gate never latches and the telemetry shows no abort.
+        meshcat: draw the scene, the overlay and the ghost into this Meshcat.
+        live: add the tuning sliders and the resume button to `meshcat`.
+    """
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=PLANT_STEP)
+    plant.set_name("plant")
+    scene = add_scene(plant)
+    plant.Finalize()
+    # The MLI contact plant is the only contact model: Drake's own contact between the arm,
+    # the cutter and the panel box would fight the compliant MLI surface.
+    inspector = scene_graph.model_inspector()
+    everything = GeometrySet(inspector.GetAllGeometryIds())
+    scene_graph.collision_filter_manager().Apply(
+        CollisionFilterDeclaration().ExcludeWithin(everything))
+
+    if scenario.cut.seam not in scene.spec.seams:
+        from monitor.errors import InputError
+
+        raise InputError(f"unknown seam {scenario.cut.seam!r} (scene has "
+                         f"{', '.join(scene.spec.seams)})", path=scenario.source,
+                         field="cut.seam")
+    seam = scene.seam(scenario.cut.seam)
+    q0 = scene.solve_seam_point(seam, scenario.cut.start, height=APPROACH_HEIGHT,
+                                q_seed=scene.q0)
+    p_W_start = seam.point(scenario.cut.start, 0.0, APPROACH_HEIGHT)
+    params = MonitorParams().replace(**scenario.monitor)
+    link = scenario.link
+    seed = scenario.seed
+
+    # --- Ground side ----------------------------------------------------------------------
+    operator = builder.AddNamedSystem(
+        "scripted_operator", ScriptedOperator(cut_plan(scenario, seam, p_W_start),
+                                              period=link.period))
+    command_ground = operator.get_output_port(0)
+    resume_source = None
+    if live and meshcat is not None:
+        from systems.meshcat_tuning_panel import MeshcatTuningPanel
+
+        panel = builder.AddNamedSystem("tuning_panel", MeshcatTuningPanel(meshcat, params))
+        # The resume button adds to the operator's resume counter, before the uplink.
+        add = builder.AddNamedSystem("add_resume", Adder(2, CMD_SIZE))
+        to_cmd = builder.AddNamedSystem(
+            "resume_to_command", MatrixGain(_selector(CMD_SIZE, 1, [(CMD_RESUME, 0)])))
+        builder.Connect(panel.get_resume_clicks_output_port(), to_cmd.get_input_port())
+        builder.Connect(command_ground, add.get_input_port(0))
+        builder.Connect(to_cmd.get_output_port(), add.get_input_port(1))
+        command_ground = add.get_output_port()
+        resume_source = panel
+
+    ghost = builder.AddNamedSystem("ground_task_model", _ghost_model(scene, q0))
+    builder.Connect(command_ground, ghost.get_command_input_port())
+
+    # --- Link -------------------------------------------------------------------------------
+    uplink = builder.AddNamedSystem("uplink", TeleopChannel(
+        CMD_SIZE, period=link.period, latency=link.latency, jitter=link.jitter,
+        loss=link.loss, seed=seed * 2 + 1, timeout=link.timeout,
+        initial_payload=operator.initial_command()))
+    builder.Connect(command_ground, uplink.get_input_port(0))
+    downlink = builder.AddNamedSystem("downlink", TeleopChannel(
+        TLM_SIZE, period=link.period, latency=link.latency, jitter=link.jitter,
+        loss=link.loss, seed=seed * 2 + 2, timeout=link.timeout))
+    builder.Connect(downlink.get_output_port(0), operator.get_input_port(0))
+
+    # --- Robot side -------------------------------------------------------------------------
+    gate = builder.AddNamedSystem("motion_gate", MotionGate(
+        period=MONITOR_PERIOD, offset=GATE_OFFSET, seam=seam,
+        initial_command=operator.initial_command()))
+    builder.Connect(uplink.get_output_port(0), gate.get_input_port(0))
+    controller = builder.AddNamedSystem("hybrid_force_controller", HybridForceController(
+        plant, tip_frame=scene.blade_tip_frame, seam=seam, model_instance=scene.wam,
+        control_period=PLANT_STEP, q_posture=q0, excitation=scenario.cut.excitation))
+    builder.Connect(gate.get_output_port(0), controller.get_input_port(1))
+    builder.Connect(plant.get_state_output_port(scene.wam), controller.get_input_port(0))
+    builder.Connect(controller.get_output_port(0), plant.get_actuation_input_port(scene.wam))
+
+    material = scenario.material
+    contact = builder.AddNamedSystem("mli_contact_plant", MliContactPlant(
+        plant=plant, cutter_body_index=scene.cutter_body.index(), p_BT=scene.p_BT,
+        R_BT=scene.R_BT, seam=seam, strategy=scenario.cut.strategy,
+        material=MaterialParams(mu_k_mean=material.mu, mu_k_amplitude=material.mu_variation,
+                                F_c_mean=material.fc, F_c_amplitude=material.fc_variation,
+                                correlation_length=material.correlation_length),
+        anomalies=contact_anomalies(scenario), seed=seed, period=PLANT_STEP))
+    builder.Connect(plant.get_state_output_port(), contact.get_plant_state_input_port())
+    builder.Connect(contact.get_externally_applied_forces_output_port(),
+                    plant.get_applied_spatial_force_input_port())
+    builder.Connect(contact.get_cutter_force_T_output_port(), controller.get_input_port(2))
+
+    sensor_spec = scenario.sensor
+    sensor = builder.AddNamedSystem("force_sensor", ForceSensor(
+        period=1.0 / sensor_spec.rate, sigma=sensor_spec.noise, bias=sensor_spec.bias,
+        seed=seed * 2 + 3))
+    builder.Connect(contact.get_cutter_force_T_output_port(), sensor.get_input_port(0))
+
+    monitor = builder.AddNamedSystem("task_monitor", TaskMonitorSystem(
+        params, period=MONITOR_PERIOD, offset=MONITOR_OFFSET))
+    builder.Connect(sensor.get_output_port(0), monitor.get_cutter_wrench_measured_input_port())
+    speed = builder.AddNamedSystem(
+        "cutter_speed", MatrixGain(_selector(1, 6, [(0, 3)])))  # ṡ of tip_state_S
+    builder.Connect(contact.get_tip_state_S_output_port(), speed.get_input_port())
+    builder.Connect(speed.get_output_port(), monitor.get_cutter_speed_input_port())
+    reset = builder.AddNamedSystem(
+        "resume_count", MatrixGain(_selector(1, CMD_SIZE, [(0, CMD_RESUME)])))
+    builder.Connect(uplink.get_output_port(0), reset.get_input_port())
+    builder.Connect(reset.get_output_port(), monitor.get_reset_count_input_port())
+    if resume_source is not None:
+        builder.Connect(resume_source.get_params_override_output_port(),
+                        monitor.get_params_override_input_port())
+    if scenario.cut.excitation:
+        builder.Connect(monitor.get_low_observability_output_port(),
+                        controller.GetInputPort("low_observability"))
+
+    # The blade tip in W for the gate and the telemetry: p_W = p_start + R_WS·(s, y, z).
+    R_WS = np.array(seam.R_WS())
+    tip_W = builder.AddNamedSystem("tip_position_W", AffineSystem(
+        np.zeros((0, 0)), np.zeros((0, 6)), np.zeros(0), np.zeros((3, 0)),
+        np.hstack((R_WS, np.zeros((3, 3)))), np.array(seam.p_WStart)))
+    builder.Connect(contact.get_tip_state_S_output_port(), tip_W.get_input_port())
+    builder.Connect(tip_W.get_output_port(), gate.get_input_port(2))
+    # Without the monitor the gate never latches: only the ground can stop the cut.
+    abort_port = (monitor.get_abort_output_port() if monitor_enabled else
+                  builder.AddNamedSystem("no_monitor_abort",
+                                         ConstantVectorSource([0.0])).get_output_port())
+    builder.Connect(abort_port, gate.get_input_port(1))
+
+    # --- Telemetry in the TLM layout, by routing only: the monitor's slope is NaN until its
+    # window fills, and a gain matrix would spread that NaN over every entry.
+    split_out = builder.AddNamedSystem("split_monitor_output", Demultiplexer(OUT_SIZE))
+    builder.Connect(monitor.get_monitor_output_port(), split_out.get_input_port())
+    split_p = builder.AddNamedSystem("split_tip_position", Demultiplexer(3))
+    builder.Connect(tip_W.get_output_port(), split_p.get_input_port())
+    split_truth = builder.AddNamedSystem("split_truth", Demultiplexer(2))
+    builder.Connect(contact.get_anomaly_truth_output_port(), split_truth.get_input_port())
+    zero = builder.AddNamedSystem("zero", ConstantVectorSource([0.0]))
+    sources = {TLM_F_T: split_out.get_output_port(OUT_F_T),
+               TLM_F_N: split_out.get_output_port(OUT_F_N),
+               TLM_TRUTH: split_truth.get_output_port(0)}
+    for i in range(3):
+        sources[TLM_P.start + i] = split_p.get_output_port(i)
+    # Without a monitor on board there is no condition or abort to downlink.
+    sources[TLM_CONDITION] = (split_out.get_output_port(OUT_CONDITION) if monitor_enabled
+                              else zero.get_output_port())
+    sources[TLM_ABORT] = (split_out.get_output_port(OUT_ABORT) if monitor_enabled
+                          else zero.get_output_port())
+    tlm = builder.AddNamedSystem("telemetry", Multiplexer(TLM_SIZE))
+    for index in range(TLM_SIZE):
+        builder.Connect(sources[index], tlm.get_input_port(index))
+    builder.Connect(tlm.get_output_port(), downlink.get_input_port(0))
+
+    # --- Log (layout: diagrams.run_log.COLUMNS after t) -------------------------------------
+    log_mux = builder.AddNamedSystem("log_mux", Multiplexer([6, 3, OUT_SIZE, 2, 1, 1, 1, 1]))
+    for i, port in enumerate((
+            contact.get_tip_state_S_output_port(), contact.get_cutter_force_T_output_port(),
+            monitor.get_monitor_output_port(), contact.get_anomaly_truth_output_port(),
+            contact.get_cut_progress_output_port(), gate.GetOutputPort("gate_latched"),
+            operator.GetOutputPort("operator_phase"), uplink.GetOutputPort("link_outage"))):
+        builder.Connect(port, log_mux.get_input_port(i))
+    log_sink = LogVectorOutput(log_mux.get_output_port(), builder, LOG_PERIOD)
+    log_sink.set_name("log")
+
+    if meshcat is not None:
+        meshcat.Delete()
+        MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, MeshcatVisualizerParams(
+            publish_period=1 / 32, role=Role.kIllustration, prefix="scene"))
+        ghost_plant, ghost_pose = _make_ghost(builder, scene_graph, q0)
+        builder.Connect(ghost.get_ghost_positions_output_port(), ghost_pose.get_input_port())
+        cut_length = (scenario.cut.start + scenario.cut.length if scenario.cut.length > 0
+                      else seam.length)
+        overlay = builder.AddNamedSystem("meshcat_overlay",
+                                         MeshcatOverlay(meshcat, seam, cut_length=cut_length))
+        builder.Connect(monitor.get_condition_output_port(), overlay.get_condition_input_port())
+        builder.Connect(abort_port, overlay.get_abort_input_port())
+        builder.Connect(contact.get_tip_state_S_output_port(), overlay.get_tip_state_input_port())
+        builder.Connect(contact.get_cutter_force_T_output_port(),
+                        overlay.get_cutter_force_input_port())
+        builder.Connect(contact.get_cut_progress_output_port(),
+                        overlay.get_cut_progress_input_port())
+
+    diagram = builder.Build()
+    diagram.set_name("teleop_cut" + ("" if monitor_enabled else "_no_monitor"))
+    horizon = 2 * link.latency + scenario.operator.reaction_time + 2.0
+    systems = {name: builder_system for name, builder_system in (
+        ("operator", operator), ("uplink", uplink), ("downlink", downlink), ("gate", gate),
+        ("controller", controller), ("contact", contact), ("sensor", sensor),
+        ("monitor", monitor), ("ghost", ghost))}
+    return TeleopCut(diagram=diagram, plant=plant, scene=scene, seam=seam, scenario=scenario,
+                     monitor_params=params, log_sink=log_sink, q0=q0, horizon=horizon,
+                     meshcat=meshcat, systems=systems)
+
+
+def _ghost_model(scene: SceneHandles, q0: np.ndarray) -> GroundTaskModel:
+    """The ground's kinematic model of the arm (its own plant: the ground has no robot)."""
+    kin = MultibodyPlant(0.0)
+    _add_arm_and_cutter(kin)
+    kin.Finalize()
+    tip = kin.GetFrameByName("blade_tip")
+    return GroundTaskModel(kin, tip, q0=q0, R_WT_des=_tip_rotation(kin, tip, q0))
+
+
+def _tip_rotation(plant: MultibodyPlant, tip, q: np.ndarray):
+    """Orientation of the blade tip in W at configuration q."""
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, q)
+    return tip.CalcPoseInWorld(context).rotation()
