@@ -54,8 +54,10 @@ DEFAULT_F_N = 3.0  # N, the paper's force-controlled trials
 
 @dataclass(frozen=True)
 class HybridForceGains:
-    """Gains of the task-space law (SI). Defaults tuned for the WAM model at a 1 ms period
-    against an MLI stiffness of a few kN/m; see the module docstring of the tests."""
+    """Gains of the task-space law (SI). Defaults tuned for models/wam7.urdf + cutter at a
+    1 ms period against an MLI stiffness of a few kN/m (tests/test_hybrid_force_controller.py
+    uses 5 kN/m): the lightest task direction (wrist, ≈0.5 kg apparent at the tip) keeps
+    kd·dt/m ≈ 0.3 and the contact mode ζ ≈ 0.75 with kd_normal."""
 
     # Seam plane (x, y of S): PID on the blade-tip position.
     kp_plane: float = 3000.0  # N/m
@@ -155,8 +157,8 @@ class HybridForceController(LeafSystem):
       port the target is the constructor's (default: T aligned with the seam frame S).
     - actuation: joint torques (7, N·m), limited per joint; discrete state, updated every
       control period (no direct feedthrough).
-    - force_setpoint: the normal-force set point in use, including excitation (N); 0 in
-      position mode.
+    - force_setpoint: the normal-force set point used at the last update, excitation
+      included (N); 0 in position mode. Computed from state (for logging; not per tick).
     """
 
     def __init__(
