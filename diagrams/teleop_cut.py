@@ -27,6 +27,7 @@ from pydrake.geometry import (
     RoleAssign,
 )
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
+from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 from pydrake.systems.primitives import (
     Adder,
@@ -160,9 +161,12 @@ def _make_ghost(builder: DiagramBuilder, scene_graph, q0: np.ndarray):
     ghost.Finalize()
     source = ghost.get_source_id()
     inspector = scene_graph.model_inspector()
-    for gid in inspector.GetAllGeometryIds():
-        if inspector.GetOwningSourceId(gid) != source:
-            continue
+    ghost_ids = []
+    for i in range(ghost.num_bodies()):
+        frame_id = ghost.GetBodyFrameIdIfExists(ghost.get_body(BodyIndex(i)).index())
+        if frame_id is not None:
+            ghost_ids.extend(inspector.GetGeometries(frame_id))
+    for gid in ghost_ids:
         if inspector.GetProximityProperties(gid) is not None:
             scene_graph.RemoveRole(source, gid, Role.kProximity)
         if inspector.GetPerceptionProperties(gid) is not None:
@@ -346,9 +350,10 @@ def make_teleop_cut(*, scenario: Scenario, monitor_enabled: bool = True, meshcat
 
     if meshcat is not None:
         meshcat.Delete()
+        # The ghost's translucent colours must be set before the visualizer is added.
+        ghost_plant, ghost_pose = _make_ghost(builder, scene_graph, q0)
         MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, MeshcatVisualizerParams(
             publish_period=1 / 32, role=Role.kIllustration, prefix="scene"))
-        ghost_plant, ghost_pose = _make_ghost(builder, scene_graph, q0)
         builder.Connect(ghost.get_ghost_positions_output_port(), ghost_pose.get_input_port())
         cut_length = (scenario.cut.start + scenario.cut.length if scenario.cut.length > 0
                       else seam.length)

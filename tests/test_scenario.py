@@ -1,0 +1,93 @@
+"""Scenario files: the shipped ones load; bad ones name the file and the key."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from diagrams.scenario import (
+    AnomalySpec,
+    Pause,
+    available_scenarios,
+    load_scenario,
+    scenario_from_dict,
+)
+from monitor.errors import InputError
+
+
+def test_shipped_scenarios_load():
+    names = available_scenarios()
+    assert "default" in names
+    for name in names:
+        sc = load_scenario(name)
+        assert sc.name == name
+        assert sc.duration > 0
+    default = load_scenario("default")
+    kinds = {a.kind for a in default.anomalies}
+    # The default scenario has at least one bunching and one tearing or sliding event.
+    assert "bunching" in kinds and kinds & {"tearing", "slipping"}
+    assert default.cut.pauses == (Pause(at=0.03, duration=2.0),)
+
+
+def test_values_are_read_with_types():
+    sc = scenario_from_dict({
+        "scenario": {"name": "x", "seed": 4, "duration": 12.5},
+        "cut": {"seam": "top", "strategy": "tension", "force_control": False, "speed": 0.004},
+        "anomaly": [{"kind": "tearing", "at": 0.05, "duration": 1.5}],
+        "link": {"latency": 1.0, "loss": 0.1},
+        "monitor": {"obstruction_threshold": 2.0, "estimator": "kalman"},
+    })
+    assert (sc.name, sc.seed, sc.duration) == ("x", 4, 12.5)
+    assert sc.cut.strategy == "tension" and sc.cut.force_control is False
+    assert sc.anomalies == (AnomalySpec(kind="tearing", at=0.05, duration=1.5),)
+    assert sc.link.latency == 1.0 and sc.link.loss == 0.1
+    assert sc.monitor == {"obstruction_threshold": 2.0, "estimator": "kalman"}
+
+
+BAD = [
+    ("[cut]\nspeeed = 0.01\n", "'cut.speeed': unknown key"),
+    ("[cutt]\nspeed = 0.01\n", "'cutt': unknown section"),
+    ("[cut]\nspeed = 'fast'\n", "'cut.speed': must be a number"),
+    ("[cut]\nspeed = -1.0\n", "'cut.speed': must be >="),
+    ("[cut]\nstrategy = 'sideways'\n", "'cut.strategy': must be one of"),
+    ("[cut]\nforce_control = 1\n", "'cut.force_control': must be true or false"),
+    ("[[anomaly]]\nkind = 'wobble'\nat = 0.1\n", "'anomaly[1].kind': must be one of"),
+    ("[[anomaly]]\nat = 0.1\n", "'anomaly[1].kind': missing"),
+    ("[[anomaly]]\nkind = 'bunching'\n", "'anomaly[1]': give exactly one of start"),
+    ("[[anomaly]]\nkind = 'bunching'\nat = 0.1\nstart = 2.0\n", "exactly one of"),
+    ("[link]\nloss = 1.5\n", "'link.loss': must be <= 1.0"),
+    ("[monitor]\nwindow = 1\n", "'monitor'"),
+    ("[monitor]\nthreshold = 1\n", "'monitor.threshold': unknown key"),
+    ("[scenario]\nseed = 1.5\n", "'scenario.seed': must be an integer"),
+    ("[scenario\n", "not valid TOML"),
+]
+
+
+@pytest.mark.parametrize(("text", "message"), BAD)
+def test_bad_scenario_names_file_and_key(tmp_path: Path, text: str, message: str):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(InputError) as err:
+        load_scenario(path)
+    msg = str(err.value)
+    assert msg.startswith(str(path)), msg
+    assert message in msg, msg
+    assert "\n" not in msg
+
+
+def test_missing_scenario_lists_the_shipped_ones(tmp_path: Path):
+    with pytest.raises(InputError, match="shipped: .*default"):
+        load_scenario("no_such_scenario")
+
+
+def test_cli_bad_scenario_exits_2_with_one_line(tmp_path: Path):
+    path = tmp_path / "bad.toml"
+    path.write_text("[cut]\nspeeed = 0.01\n")
+    proc = subprocess.run([sys.executable, "-m", "diagrams.cli", "simulate", "--scenario",
+                           str(path), "--out", str(tmp_path / "run")],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "cut.speeed" in lines[0] and str(path) in lines[0], proc.stderr
+    assert "Traceback" not in proc.stderr
