@@ -311,8 +311,8 @@ def add_scene(
     the panel (welded at spec.X_WP) to `plant`, which must not be finalized yet.
 
     gravity_W sets the plant's gravity (m/s²; None leaves the plant's own setting, pass
-    (0, 0, 0) for orbit). Self-collisions of the arm are filtered in the URDF; the cutter is
-    welded to the last link, so Drake filters that pair itself.
+    (0, 0, 0) for orbit). The models carry no collision geometry: the MLI contact plant is
+    the only contact model.
     """
     spec = spec if spec is not None else load_scene_spec()
     wam, cutter = _add_arm_and_cutter(plant)

@@ -17,8 +17,6 @@ from typing import Any
 
 import numpy as np
 from pydrake.geometry import (
-    CollisionFilterDeclaration,
-    GeometrySet,
     IllustrationProperties,
     MeshcatVisualizer,
     MeshcatVisualizerParams,
@@ -76,6 +74,7 @@ from systems.teleop_channel import TeleopChannel
 PLANT_STEP = 1e-3  # s; the penalty contact and the controller run at this step
 MONITOR_PERIOD = 0.01  # s; the paper's 100 Hz force sampling
 LOG_PERIOD = 0.01  # s
+GHOST_PERIOD = 0.04  # s
 APPROACH_HEIGHT = 0.02  # m above the seam start where the arm begins
 # Sampling order inside each 10 ms: the sensor samples at k·T, the monitor processes that
 # sample one plant step later, and the gate acts one step after the monitor.
@@ -196,12 +195,9 @@ def make_teleop_cut(*, scenario: Scenario, monitor_enabled: bool = True, meshcat
     plant.set_name("plant")
     scene = add_scene(plant)
     plant.Finalize()
-    # The MLI contact plant is the only contact model: Drake's own contact between the arm,
-    # the cutter and the panel box would fight the compliant MLI surface.
-    inspector = scene_graph.model_inspector()
-    everything = GeometrySet(inspector.GetAllGeometryIds())
-    scene_graph.collision_filter_manager().Apply(
-        CollisionFilterDeclaration().ExcludeWithin(everything))
+    # The MLI contact plant is the only contact model (the models carry no collision
+    # geometry): Drake's own contact would fight the compliant MLI surface.
+    assert plant.num_collision_geometries() == 0
 
     if scenario.cut.seam not in scene.spec.seams:
         from monitor.errors import InputError
@@ -237,7 +233,7 @@ def make_teleop_cut(*, scenario: Scenario, monitor_enabled: bool = True, meshcat
         command_ground = add.get_output_port()
         resume_source = panel
 
-    ghost = builder.AddNamedSystem("ground_task_model", _ghost_model(scene, q0))
+    ghost = builder.AddNamedSystem("ground_task_model", _ghost_model(q0))
     builder.Connect(command_ground, ghost.get_command_input_port())
 
     # --- Link -------------------------------------------------------------------------------
@@ -379,13 +375,15 @@ def make_teleop_cut(*, scenario: Scenario, monitor_enabled: bool = True, meshcat
                      meshcat=meshcat, systems=systems)
 
 
-def _ghost_model(scene: SceneHandles, q0: np.ndarray) -> GroundTaskModel:
+def _ghost_model(q0: np.ndarray) -> GroundTaskModel:
     """The ground's kinematic model of the arm (its own plant: the ground has no robot)."""
     kin = MultibodyPlant(0.0)
     _add_arm_and_cutter(kin)
     kin.Finalize()
     tip = kin.GetFrameByName("blade_tip")
-    return GroundTaskModel(kin, tip, q0=q0, R_WT_des=_tip_rotation(kin, tip, q0))
+    # 25 Hz: the ghost is for the operator's eyes (the display rate), not for control.
+    return GroundTaskModel(kin, tip, q0=q0, R_WT_des=_tip_rotation(kin, tip, q0),
+                           period=GHOST_PERIOD)
 
 
 def _tip_rotation(plant: MultibodyPlant, tip, q: np.ndarray):

@@ -7,6 +7,9 @@
      Masses near the WAM's; inertias are those of one solid cylinder per link (plausible,
      not Barrett's tensors). Rotor inertia and gear ratio give the reflected inertia
      I_r N^2 that keeps the light wrist stable at a 1 ms discrete step. -->
+<!-- No collision geometry: the blade's contact with the MLI is modelled by
+     systems/mli_contact_plant.py, and Drake's own contact would fight it (and cost about
+     8 us per 1 ms step in SceneGraph queries). -->
 <robot name="wam7" xmlns:drake="http://drake.mit.edu">
   <material name="wam_white"><color rgba="0.85 0.85 0.85 1"/></material>
   <material name="wam_dark"><color rgba="0.25 0.25 0.28 1"/></material>
@@ -17,10 +20,6 @@
       <geometry><cylinder radius="0.12" length="0.2"/></geometry>
         <material name="wam_dark"/>
     </visual>
-    <collision name="base_collision">
-      <origin xyz="0 0 0.1" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.12" length="0.2"/></geometry>
-    </collision>
   </link>
   <link name="wam_link1">
     <inertial>
@@ -33,10 +32,6 @@
       <geometry><cylinder radius="0.1" length="0.2"/></geometry>
         <material name="wam_white"/>
     </visual>
-    <collision name="link1_collision">
-      <origin xyz="0 0 -0.04" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.1" length="0.2"/></geometry>
-    </collision>
   </link>
   <link name="wam_link2">
     <inertial>
@@ -66,10 +61,6 @@
       <geometry><cylinder radius="0.045" length="0.08"/></geometry>
         <material name="wam_dark"/>
     </visual>
-    <collision name="link3_collision">
-      <origin xyz="0 0 0.25" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.045" length="0.5"/></geometry>
-    </collision>
   </link>
   <link name="wam_link4">
     <inertial>
@@ -87,10 +78,6 @@
       <geometry><cylinder radius="0.05" length="0.12"/></geometry>
         <material name="wam_dark"/>
     </visual>
-    <collision name="link4_collision">
-      <origin xyz="-0.045 -0.135 0" rpy="1.5707963267948966 -0 0"/>
-      <geometry><cylinder radius="0.04" length="0.27"/></geometry>
-    </collision>
   </link>
   <link name="wam_link5">
     <inertial>
@@ -241,15 +228,4 @@
     </actuator>
   </transmission>
   <!-- The crude cylinders of neighbouring links overlap by design: no self-collision. -->
-  <drake:collision_filter_group name="wam_all">
-    <drake:member link="wam_base"/>
-    <drake:member link="wam_link1"/>
-    <drake:member link="wam_link2"/>
-    <drake:member link="wam_link3"/>
-    <drake:member link="wam_link4"/>
-    <drake:member link="wam_link5"/>
-    <drake:member link="wam_link6"/>
-    <drake:member link="wam_link7"/>
-    <drake:ignored_collision_filter_group name="wam_all"/>
-  </drake:collision_filter_group>
 </robot>
