@@ -45,10 +45,12 @@ class LogWriter:
 
     def append(self, block: np.ndarray) -> None:
         """Write rows of a (n, len(COLUMNS)) array."""
+        # Floats in their shortest round-trip form: replaying the log through the monitor
+        # must reproduce the on-board monitor bit for bit.
         integer = [c in INTEGER_COLUMNS for c in COLUMNS]
         for row in block:
             self._csv.writerow(
-                [str(int(round(v))) if is_int else f"{v:.6g}" for v, is_int in
+                [str(int(round(v))) if is_int else repr(v) for v, is_int in
                  zip(row.tolist(), integer, strict=True)])
         self._file.flush()
         self.rows += len(block)

@@ -1,0 +1,141 @@
+"""The full teleoperated cut, end to end, on a shortened default scenario."""
+
+from __future__ import annotations
+
+import base64
+import re
+from dataclasses import replace
+from pathlib import Path
+
+import msgpack
+import numpy as np
+import pytest
+
+from diagrams.run_log import COLUMNS, first_stop_after, read_log
+from diagrams.scenario import LinkSpec, load_scenario, scenario_from_dict
+from diagrams.simulate import run_cut
+from monitor import Condition, MonitorParams, run_monitor
+
+
+def short_scenario(**overrides):
+    """The default cut, shortened: 1 s link latency, a 5 cm cut with a bunching and a slip.
+
+    Timeline: the arm starts 2 cm above the seam; the operator's approach and touch-down
+    reach the robot after the 1 s latency; cutting at 5 mm/s starts at about 4 s.
+    """
+    base = load_scenario("default")
+    doc = {
+        "scenario": {"name": "short", "seed": 5, "duration": 21.0},
+        "cut": {"seam": "left", "strategy": "compression", "force_control": True,
+                "speed": 0.005, "start": 0.01, "length": 0.055},
+        "anomaly": [
+            {"kind": "bunching", "at": 0.025, "duration": 2.0, "magnitude": 4.0},
+            {"kind": "slipping", "at": 0.05, "duration": 2.0},
+        ],
+        "link": {"latency": 1.0},
+        "operator": {"reaction_time": 1.0},
+    }
+    sc = scenario_from_dict(doc, source="tests/short")
+    sc = replace(sc, material=base.material)
+    return replace(sc, **overrides) if overrides else sc
+
+
+@pytest.fixture(scope="module")
+def monitored(tmp_path_factory):
+    out = tmp_path_factory.mktemp("monitored")
+    return run_cut(short_scenario(), out, record=False)
+
+
+def test_log_layout_and_files(monitored):
+    assert tuple(monitored.log) == COLUMNS
+    for name in ("log.csv", "summary.json", "report.png", "diagram.dot"):
+        assert (monitored.out_dir / name).stat().st_size > 0, name
+    t = monitored.log["t"]
+    assert t[-1] == pytest.approx(21.0, abs=0.011)
+    assert np.allclose(np.diff(t), 0.01)
+
+
+def test_detects_each_anomaly_and_aborts(monitored):
+    s = monitored.summary
+    kinds = [a["kind"] for a in s["labeled_anomalies"]]
+    assert kinds == ["bunching", "sliding"]
+    per_kind = s["score"]["kinds"]
+    assert per_kind["bunching"]["false_negatives"] == 0
+    assert per_kind["sliding"]["false_negatives"] == 0
+    assert s["aborts"], "no abort latched"
+
+
+def test_abort_halts_the_commanded_motion(monitored):
+    log = monitored.log
+    t, s_dot, abort = log["t"], log["s_dot"], log["abort"]
+    rises = np.flatnonzero(np.diff(np.concatenate(([0.0], abort))) > 0.5)
+    assert len(rises) >= 1
+    for i in rises:
+        stop = first_stop_after(t, s_dot, t[i], threshold=1e-3, hold=0.05)
+        assert stop is not None and stop - t[i] <= 0.1, (t[i], stop)
+
+
+def test_ground_resume_rearms_and_the_cut_continues(monitored):
+    log = monitored.log
+    latched = log["gate_latched"]
+    released = np.flatnonzero(np.diff(latched) < -0.5)
+    assert latched.max() == 1.0 and len(released) >= 1  # a resume from the ground re-armed
+    assert log["cut_progress"][-1] >= 0.06  # and the cut went on past both anomalies
+
+
+def test_replaying_the_log_reproduces_the_onboard_monitor(monitored):
+    """The log's t, f_t, f_n, speed are the monitor's inputs: replaying them gives the
+    on-board conditions and estimates exactly (resets from the ground clear only the
+    abort latch, so they do not change either)."""
+    log = monitored.log
+    run = run_monitor(MonitorParams(), log["t"], log["f_t"], log["f_n"], log["speed"])
+    # Row 0 is logged before the monitor's first sample.
+    np.testing.assert_array_equal(run.condition[1:], log["condition"][1:])
+    np.testing.assert_array_equal(run.mu_hat[1:], log["mu_hat"][1:])
+    np.testing.assert_array_equal(run.fc_hat[1:], log["fc_hat"][1:])
+
+
+def test_same_seed_gives_identical_logs(tmp_path: Path):
+    sc = short_scenario().with_duration(6.0)
+    a = run_cut(sc, tmp_path / "a", record=False)
+    b = run_cut(sc, tmp_path / "b", record=False)
+    assert (tmp_path / "a" / "log.csv").read_bytes() == (tmp_path / "b" / "log.csv").read_bytes()
+    c = run_cut(replace(sc, seed=sc.seed + 1), tmp_path / "c", record=False)
+    assert not np.array_equal(a.log["f_t"], c.log["f_t"])  # the seed matters
+    assert b.summary["samples"] == a.summary["samples"]
+
+
+def test_without_monitor_the_cut_goes_on_until_the_ground_stops_it(tmp_path: Path):
+    sc = short_scenario()
+    off = run_cut(sc, tmp_path / "off", monitor_enabled=False, record=False)
+    log = off.log
+    assert log["abort"].max() == 1.0  # the monitor still runs and is logged ...
+    assert log["gate_latched"].max() == 0.0  # ... but never stops the robot
+    onset = off.summary["labeled_anomalies"][0]["start"]
+    stop = first_stop_after(log["t"], log["s_dot"], onset, threshold=1e-3, hold=0.2)
+    minimum = 2 * sc.link.latency + sc.operator.reaction_time
+    assert stop is not None and stop - onset >= minimum - 0.1, (onset, stop)
+
+
+def _meshcat_messages(html: str) -> list[dict]:
+    payloads = re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", html)
+    return [msgpack.unpackb(base64.b64decode(p), raw=False, strict_map_key=False)
+            for p in payloads]
+
+
+def test_replay_html_holds_the_recording(tmp_path: Path):
+    sc = short_scenario(link=LinkSpec(latency=0.3)).with_duration(5.0)
+    run_cut(sc, tmp_path / "rec", record=True)
+    html = (tmp_path / "rec" / "replay.html").read_text()
+    messages = _meshcat_messages(html)
+    objects = {m["path"] for m in messages if m.get("type") == "set_object"}
+    assert any(p.startswith("/scene/") for p in objects)  # the plant's geometry
+    assert "/mlicut/label/NORMAL" in objects and "/mlicut/lamp/ABORT" in objects
+    (anim,) = [m for m in messages if m.get("type") == "set_animation"]
+    tracks = {a["path"] for a in anim["animations"]}
+    assert any(p.startswith("/scene/") for p in tracks), "the arm is not animated"
+    assert "/mlicut/label/NORMAL" in tracks  # the condition label is shown over time
+
+
+def test_condition_codes_match_scoring_names():
+    assert [c.name for c in Condition][:4] == ["NORMAL", "BUNCHING", "TEARING", "SLIDING"]
