@@ -67,8 +67,12 @@ def make_meshcat(*, live: bool = False):
     """A fresh headless Meshcat listening on localhost only (a published animation survives
     DeleteRecording, so every run gets its own). Live runs take the first free port from
     7000 so the URL is predictable; others an ephemeral one."""
+    import logging
+
     from pydrake.geometry import Meshcat, MeshcatParams
 
+    if not live:  # nobody will connect: the URL line is noise
+        logging.getLogger("drake").setLevel(logging.WARNING)
     params = MeshcatParams(host="localhost", port=None if live else 0,
                            show_stats_plot=False)
     return Meshcat(params)

@@ -171,9 +171,12 @@ def _make_ghost(builder: DiagramBuilder, scene_graph, q0: np.ndarray):
         if inspector.GetPerceptionProperties(gid) is not None:
             scene_graph.RemoveRole(source, gid, Role.kPerception)
         if inspector.GetIllustrationProperties(gid) is not None:
+            # Remove and assign anew: replacing illustration properties in place makes
+            # SceneGraph warn about visualizers even when none exists yet.
             props = IllustrationProperties()
             props.AddProperty("phong", "diffuse", Rgba(0.3, 0.6, 1.0, 0.25))
-            scene_graph.AssignRole(source, gid, props, RoleAssign.kReplace)
+            scene_graph.RemoveRole(source, gid, Role.kIllustration)
+            scene_graph.AssignRole(source, gid, props, RoleAssign.kNew)
     to_pose = builder.AddNamedSystem("ghost_geometry", MultibodyPositionToGeometryPose(ghost))
     builder.Connect(to_pose.get_output_port(), scene_graph.get_source_pose_port(source))
     return ghost, to_pose

@@ -2,19 +2,17 @@
 
 from __future__ import annotations
 
-import base64
-import re
 from dataclasses import replace
 from pathlib import Path
 
-import msgpack
 import numpy as np
 import pytest
 
-from diagrams.run_log import COLUMNS, first_stop_after, read_log
+from diagrams.run_log import COLUMNS, first_stop_after
 from diagrams.scenario import LinkSpec, load_scenario, scenario_from_dict
 from diagrams.simulate import run_cut
 from monitor import Condition, MonitorParams, run_monitor
+from tests.test_meshcat_systems import meshcat_messages
 
 
 def short_scenario(**overrides):
@@ -117,17 +115,11 @@ def test_without_monitor_the_cut_goes_on_until_the_ground_stops_it(tmp_path: Pat
     assert stop is not None and stop - onset >= minimum - 0.1, (onset, stop)
 
 
-def _meshcat_messages(html: str) -> list[dict]:
-    payloads = re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", html)
-    return [msgpack.unpackb(base64.b64decode(p), raw=False, strict_map_key=False)
-            for p in payloads]
-
-
 def test_replay_html_holds_the_recording(tmp_path: Path):
     sc = short_scenario(link=LinkSpec(latency=0.3)).with_duration(5.0)
     run_cut(sc, tmp_path / "rec", record=True)
     html = (tmp_path / "rec" / "replay.html").read_text()
-    messages = _meshcat_messages(html)
+    messages = meshcat_messages(html)
     objects = {m["path"] for m in messages if m.get("type") == "set_object"}
     assert any(p.startswith("/scene/") for p in objects)  # the plant's geometry
     assert "/mlicut/label/NORMAL" in objects and "/mlicut/lamp/ABORT" in objects
