@@ -18,6 +18,8 @@ COMMANDS: dict[str, str] = {
     "simulate": "simulate a full teleoperated cut (default scenario without arguments)",
     "replay": "run the Task Monitor on a recorded force trace (CSV)",
     "bench": "benchmarks: monitor, simulate, campaign",
+    "evaluate": "the paper's evaluation campaign in simulation: Tables III-V, monitor on/off",
+    "tune": "sweep the monitor's tuning on a campaign's logs; FP-FN trade-off, params.toml",
 }
 
 

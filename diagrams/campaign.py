@@ -1,0 +1,870 @@
+"""The evaluation campaign: the paper's 22-trial experiment (Section IV) in simulation.
+
+Pieces, each usable alone (no pydrake at import time; trials import it in their worker):
+
+- **Design** (:func:`design_trials`): N seeded trial scenarios after the paper's design.
+- **Execution** (:func:`execute`): run tasks in a process pool (default), in-process
+  (``workers=0``) or on a Dask cluster (``scheduler=ADDRESS``), with a progress bar on
+  stderr. Every task is a pure function of its arguments (its own seed, its own folder, no
+  shared RNG) and results are sorted by trial index, so the tables do not depend on the
+  executor or the worker count. A task that raises is returned as a failure record with
+  its seed and traceback; the others complete.
+- **One trial** (:func:`run_trial`): simulate with the monitor in the loop, then (``compare``)
+  without it up to the first labeled onset + the measuring horizon, optionally replay the
+  kalman estimator on the recorded log, and reduce everything to a JSON-able record
+  (also written as ``trial.json`` in the trial folder as soon as it is known).
+- **Aggregation** (:func:`build_tables`, :func:`format_report`, :func:`plot_campaign`):
+  Table III (per kind labeled / FP / FN, the overall FP and FN rates), Tables IV and V
+  (steady-state estimates), the monitor-on versus monitor-off travel and peak force after
+  onset.
+
+Definitions used by the tables (the paper leaves them to the reader):
+
+- **Steady state** of a trial: the median of the estimates mu_hat and F_c_hat over the last
+  third of the samples at which the estimator updated, provided it updated on at least
+  ``MIN_UPDATES`` samples (0.5 s at 100 Hz); F_t,steady = 3 N x mu_steady + F_c,steady
+  (the paper's normalisation at the force-control set point). The last third, not the last
+  sample: a forgetting-factor RLS jitters sample to sample; the median of its settled part
+  is what the paper's "steady state" plots show.
+- **Force-control trial with variation** (Table IV): a force-control trial whose estimator
+  updated on at least ``MIN_UPDATES`` samples - measured from the log, as the paper judged
+  "sufficient normal force variation to enable parameter updates" from the data. The
+  design's intent (``cut.excitation = true``) is reported alongside.
+- **Completed** (Table V): the cut front reached the planned end of the cut (within
+  ``COMPLETE_TOL`` = 3 mm) before the trial ended, and no hard obstruction occurred (the
+  paper's "completed without major failure": a hard obstruction is the failure that
+  needs a recovery action).
+- **Monitor on versus off**: the monitor is on the physical loop only through its abort,
+  so both runs are identical up to the first abort. The monitor-off run is therefore
+  simulated only up to the monitor-on run's first labeled onset + the horizon
+  (2 x link latency + reaction time + 2 s, as ``summary.json``), and the comparison is the
+  travel along the seam and the peak true cutting force over that horizon after the
+  first labeled anomaly of each trial (later anomalies happen at different times in the two
+  runs, so they are not paired).
+
+``--estimator both`` *replays* the kalman estimator on the logs simulated with the paper's
+estimator in the loop; it does not re-simulate. The monitor acts on the physics only
+through aborts, so the replay sees the same forces - a paired comparison on identical
+inputs, at no simulation cost - but the recorded motion stopped at the paper estimator's
+detections, not at kalman's: an anomaly kalman would have missed still shows the stop
+(and the recovery) caused by the paper estimator's abort. ``--estimator kalman`` alone
+puts kalman in the loop.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import json
+import math
+import os
+import sys
+import time
+import traceback
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from diagrams.scenario import (
+    AnomalySpec,
+    CutSpec,
+    LinkSpec,
+    MaterialSpec,
+    OperatorSpec,
+    Scenario,
+    SensorSpec,
+)
+from monitor.scoring import Event, Label, Score, format_table
+
+# --- definitions (see the module docstring) -------------------------------------------
+MIN_UPDATES = 50  # estimator updates (samples) for a steady state to exist
+COMPLETE_TOL = 0.003  # m: the cut front within this of the planned end = completed
+F_N_REF = 3.0  # N: the paper's normalisation F_t,steady = F_N_REF * mu + F_c
+PRIOR = 3.0  # s: a detection up to this long before a label counts (the paper's protocol)
+
+# --- the paper's design (Section IV) ----------------------------------------------------
+PAPER_TRIALS = 22
+# One slot per paper trial, in an order that puts variety first, so that a short campaign
+# (--trials 3) still mixes strategies, force control and anomaly kinds. Per slot:
+# (force control, excitation, strategy, bunching-type count, tearing, slipping, flavour).
+# Totals over the 22 slots: 9 force control (4 excited), 13 without; 56 bunching-type
+# (bunching, sinking, hard obstruction), 21 tearing, 22 slipping - Table III's counts.
+# Tearing needs F_n < 0 (Table I), so it is scheduled only in tension; slipping only in
+# compression (SLIDING needs F_n > 0). Flavour: one special anomaly or condition.
+_SLOTS: tuple[tuple[bool, bool, str, int, int, int, str], ...] = (
+    (True, True, "compression", 4, 0, 1, "gradual"),
+    (False, False, "tension", 1, 4, 0, ""),
+    (False, False, "compression", 3, 0, 2, "hard"),
+    (True, False, "compression", 3, 0, 1, "slow"),
+    (False, False, "compression", 3, 0, 2, "sinking"),
+    (True, True, "tension", 1, 4, 0, ""),
+    (False, False, "compression", 3, 0, 1, ""),
+    (True, False, "compression", 3, 0, 2, "hard"),
+    (False, False, "tension", 1, 3, 0, "slow"),
+    (False, False, "compression", 3, 0, 2, "gradual"),
+    (True, True, "compression", 3, 0, 1, "sinking"),
+    (False, False, "compression", 4, 0, 1, "hard"),
+    (True, False, "compression", 3, 0, 2, ""),
+    (False, False, "tension", 1, 4, 0, ""),
+    (False, False, "compression", 3, 0, 1, "gradual"),
+    (True, True, "compression", 3, 0, 1, "hard"),
+    (False, False, "compression", 3, 0, 1, "slow"),
+    (True, False, "tension", 1, 3, 0, ""),
+    (False, False, "compression", 3, 0, 2, "sinking"),
+    (False, False, "tension", 1, 3, 0, "gradual"),
+    (True, False, "compression", 3, 0, 1, "gradual"),
+    (False, False, "compression", 3, 0, 1, "hard"),
+)
+assert len(_SLOTS) == PAPER_TRIALS
+assert sum(s[0] for s in _SLOTS) == 9 and sum(s[0] and s[1] for s in _SLOTS) == 4
+assert (sum(s[3] for s in _SLOTS), sum(s[4] for s in _SLOTS),
+        sum(s[5] for s in _SLOTS)) == (56, 21, 22)
+
+# Timeline model used to place anomalies and size trials (s). Cutting starts after the
+# approach, the 20 mm touch-down at 5 mm/s and the 0.5 s force ramp.
+LEAD_TIME = 4.8
+MAX_DURATION = 40.0  # s: keeps the default campaign within the 3-minute benchmark goal
+# The campaign's link is lab-like (0.3-0.7 s one way, the paper's trials had none): with the
+# default 2 s, one abort-recovery cycle costs ~9 s and a trial could hold only two or three
+# of the paper's ~4.5 anomalies per trial in 40 s.
+LATENCY_RANGE = (0.3, 0.7)
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    """One trial of the campaign: its index, seed, design category and scenario."""
+
+    index: int
+    seed: int  # the scenario's seed (sensor noise, material profile, operator)
+    force_control: bool
+    excitation: bool
+    strategy: str
+    flavour: str
+    scenario: Scenario
+    notes: tuple[str, ...] = ()
+
+    @property
+    def name(self) -> str:
+        """Folder name of the trial (trial-07)."""
+        return f"trial-{self.index:02d}"
+
+    @property
+    def category(self) -> str:
+        """fc-excited, fc or no-fc."""
+        if self.force_control:
+            return "fc-excited" if self.excitation else "fc"
+        return "no-fc"
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON form (the scenario as nested tables)."""
+        return {"index": self.index, "name": self.name, "seed": self.seed,
+                "category": self.category, "strategy": self.strategy,
+                "flavour": self.flavour, "notes": list(self.notes),
+                "scenario": scenario_to_dict(self.scenario)}
+
+
+def _trial_rng(campaign_seed: int, index: int) -> np.random.Generator:
+    # A generator per trial, from (campaign seed, index): no RNG shared between trials, so
+    # designing trial 7 does not depend on how many trials come before it.
+    return np.random.default_rng([int(campaign_seed), int(index), 0x6D6C69])
+
+
+def design_trials(n: int = PAPER_TRIALS, seed: int = 0, *,
+                  max_duration: float = MAX_DURATION,
+                  max_anomalies: int | None = None) -> list[TrialSpec]:
+    """N trial scenarios after the paper's design, deterministic in (n, seed).
+
+    Trial i uses design slot i mod 22 (see ``_SLOTS``), with its own generator from
+    (seed, i) for the material (mu 0.3-0.75, F_c 2.5-6 N, as the spread of Tables IV-V),
+    speed, link latency, sensor noise, the order, magnitudes and onsets of its anomalies.
+    Anomalies are placed along the seam (triggered when the blade reaches them, so they
+    happen while cutting) with 1.4-2.4 s of cutting between them; the trial is sized from a
+    timeline model (``LEAD_TIME``, one abort-recovery cycle per anomaly) and anomalies that
+    would not fit in ``max_duration`` are dropped (recorded in ``notes``).
+
+    Args:
+        n: number of trials (>= 1).
+        seed: campaign seed (>= 0).
+        max_duration: cap on each trial's simulated time (s).
+        max_anomalies: optional cap on anomalies per trial (short test campaigns).
+    """
+    if n < 1:
+        raise ValueError("n must be >= 1")
+    return [_design_one(i, seed, max_duration, max_anomalies) for i in range(n)]
+
+
+def _design_one(i: int, campaign_seed: int, max_duration: float,
+                max_anomalies: int | None) -> TrialSpec:
+    fc, excite, strategy, n_bunch, n_tear, n_slip, flavour = _SLOTS[i % PAPER_TRIALS]
+    rng = _trial_rng(campaign_seed, i)
+    seed = int(rng.integers(1, 2**31 - 1))
+    slow = flavour == "slow"
+    # Slow cuts sit just above the 1 mm/s motion threshold (the paper's two motion-threshold
+    # false negatives); the others at 3.5-6 mm/s.
+    speed = float(rng.uniform(0.0012, 0.0015) if slow else rng.uniform(0.0035, 0.006))
+    latency = float(rng.uniform(*LATENCY_RANGE))
+    reaction = float(rng.uniform(0.6, 1.0))
+    backoff = 0.001 if slow else 0.002
+    wait = 0.5
+    # One abort-recovery cycle (monitor on): detection, downlink, reaction, the operator's
+    # 0.5 s stop, back-off, wait, uplink of the resume, 0.5 s hold.
+    recovery = 2 * latency + reaction + 0.5 + backoff / 0.005 + wait + 0.5 + 0.2
+
+    kinds: list[str] = ["bunching"] * n_bunch + ["tearing"] * n_tear + ["slipping"] * n_slip
+    # The flavour turns one bunching into its special mechanism.
+    special = {"hard": "hard_obstruction", "sinking": "sinking"}.get(flavour)
+    if special is not None:
+        kinds[0] = special
+    order = list(rng.permutation(len(kinds)))
+    kinds = [kinds[k] for k in order]
+    if max_anomalies is not None:
+        kinds = kinds[:max_anomalies]
+
+    seam = str(rng.choice(["left", "top", "right"]))
+    start = 0.01
+    anomalies: list[AnomalySpec] = []
+    notes: list[str] = []
+    s = start + speed * float(rng.uniform(1.2, 2.0))  # first anomaly after some clean cut
+    t_est = LEAD_TIME + (s - start) / speed
+    gradual_done = False
+    for k, kind in enumerate(kinds):
+        duration = float(rng.uniform(1.5, min(3.0, recovery)))
+        gradual = kind == "bunching" and ((flavour == "gradual" and not gradual_done)
+                                          or rng.random() < 0.1)
+        if t_est + recovery + 1.0 > max_duration:
+            notes.append(f"dropped {len(kinds) - k} anomalies ({', '.join(kinds[k:])}) "
+                         f"that would not fit in {max_duration:g} s")
+            break
+        spec = _anomaly(kind, s, duration, gradual, rng)
+        gradual_done |= gradual
+        anomalies.append(spec)
+        gap = speed * float(rng.uniform(1.4, 2.4))
+        t_est += recovery + gap / speed + (spec.ramp if gradual else 0.0)
+        s += gap
+    length = (s + max(0.006, 2.0 * speed)) - start  # some clean cut after the last one
+    t_est += 2.0
+    duration_s = float(min(max_duration, math.ceil(t_est)))
+
+    scenario = Scenario(
+        name=f"campaign-{i:02d}",
+        seed=seed,
+        duration=duration_s,
+        cut=CutSpec(seam=seam, strategy=strategy, force_control=fc, force_setpoint=3.0,
+                    speed=round(speed, 6), start=start, length=round(length, 5),
+                    depth=float(rng.uniform(0.0005, 0.0008)),
+                    depth_variation=float(rng.uniform(0.0003, 0.0006)),
+                    excitation=excite),
+        material=MaterialSpec(mu=round(float(rng.uniform(0.3, 0.75)), 3),
+                              fc=round(float(rng.uniform(2.5, 6.0)), 3),
+                              mu_variation=round(float(rng.uniform(0.03, 0.1)), 3),
+                              fc_variation=round(float(rng.uniform(0.2, 0.6)), 3)),
+        anomalies=tuple(anomalies),
+        sensor=SensorSpec(noise=round(float(rng.uniform(0.05, 0.12)), 3)),
+        link=LinkSpec(latency=round(latency, 3)),
+        operator=OperatorSpec(reaction_time=round(reaction, 3), backoff=backoff,
+                              resume_wait=wait),
+        source=f"<campaign seed {campaign_seed} trial {i}>",
+    )
+    return TrialSpec(index=i, seed=seed, force_control=fc, excitation=excite,
+                     strategy=strategy, flavour=flavour, scenario=scenario,
+                     notes=tuple(notes))
+
+
+def _anomaly(kind: str, at: float, duration: float, gradual: bool,
+             rng: np.random.Generator) -> AnomalySpec:
+    """One anomaly at seam coordinate `at` (m) with a kind-specific random magnitude."""
+    if kind == "bunching":
+        magnitude = float(rng.uniform(2.5, 5.0))  # N added to the resistance
+    elif kind == "sinking":
+        magnitude = float(rng.uniform(3.0, 5.0))  # N at the reference depth
+    elif kind == "hard_obstruction":
+        magnitude = float(rng.uniform(3.0e4, 8.0e4))  # barrier stiffness, N/m
+    elif kind == "tearing":
+        magnitude = float(rng.uniform(0.5, 0.9))  # fraction of tape tension lost
+    else:  # slipping
+        magnitude = float(rng.uniform(0.7, 1.0))  # fraction of F_c lost
+    ramp = round(float(rng.uniform(1.5, 2.5)), 3) if gradual else 0.0
+    return AnomalySpec(kind=kind, at=round(at, 5), duration=round(duration + ramp, 3),
+                       magnitude=round(magnitude, 4 if magnitude < 100 else 0),
+                       onset="gradual" if gradual else "sudden", ramp=ramp)
+
+
+def scheduled_counts(specs: Iterable[TrialSpec]) -> dict[str, int]:
+    """Scheduled anomalies per scored kind (bunching includes sinking, hard obstruction)."""
+    scored = {"bunching": "bunching", "sinking": "bunching", "hard_obstruction": "bunching",
+              "tearing": "tearing", "slipping": "sliding"}
+    out = {"bunching": 0, "tearing": 0, "sliding": 0, "hard_obstruction": 0}
+    for sp in specs:
+        for a in sp.scenario.anomalies:
+            out[scored[a.kind]] += 1
+            out["hard_obstruction"] += a.kind == "hard_obstruction"
+    return out
+
+
+# --- scenario as TOML (so a trial can be re-run alone with `mlicut simulate`) ----------
+
+def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
+    """The scenario as a document `scenario_from_dict` reads back (no None values)."""
+    def table(obj: Any) -> dict[str, Any]:
+        out = {}
+        for f in dataclasses.fields(obj):
+            v = getattr(obj, f.name)
+            if v is None:
+                continue
+            if f.name == "pauses":
+                v = [{"at": p.at, "duration": p.duration} for p in v]
+            elif isinstance(v, tuple):
+                v = list(v)
+            out[f.name] = v
+        return out
+
+    doc: dict[str, Any] = {
+        "scenario": {"name": sc.name, "seed": sc.seed, "duration": sc.duration},
+        "cut": table(sc.cut), "material": table(sc.material), "sensor": table(sc.sensor),
+        "link": table(sc.link), "operator": table(sc.operator),
+    }
+    if sc.anomalies:
+        doc["anomaly"] = [table(a) for a in sc.anomalies]
+    if sc.monitor:
+        doc["monitor"] = {k: v for k, v in sc.monitor.items() if v is not None}
+    return doc
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)  # a JSON string is a valid TOML basic string
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def to_toml(doc: dict[str, Any], header: str = "") -> str:
+    """A small TOML writer for flat tables and arrays of tables (scenarios, parameters)."""
+    lines = [f"# {h}" for h in header.splitlines()] if header else []
+    plain = {k: v for k, v in doc.items() if not isinstance(v, dict | list)
+             or (isinstance(v, list) and not (v and isinstance(v[0], dict)))}
+    for k, v in plain.items():
+        lines.append(f"{k} = {_toml_value(v)}")
+    for k, v in doc.items():
+        if k in plain:
+            continue
+        if isinstance(v, dict):
+            lines.append(f"\n[{k}]")
+            lines.extend(f"{kk} = {_toml_value(vv)}" for kk, vv in v.items())
+        else:
+            for item in v:
+                lines.append(f"\n[[{k}]]")
+                lines.extend(f"{kk} = {_toml_value(vv)}" for kk, vv in item.items())
+    return "\n".join(lines) + "\n"
+
+
+# --- executors --------------------------------------------------------------------------
+
+class Progress:
+    """A one-line progress bar on stderr (a line per update when stderr is not a tty)."""
+
+    def __init__(self, total: int, label: str = "trials", stream=None,
+                 enabled: bool = True) -> None:
+        self.total, self.label = total, label
+        self.stream = stream if stream is not None else sys.stderr
+        self.enabled = enabled
+        self.t0 = time.perf_counter()
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+
+    def update(self, done: int, failed: int = 0, last: str = "") -> None:
+        """Redraw after a task finished."""
+        if not self.enabled:
+            return
+        wall = time.perf_counter() - self.t0
+        width = 24
+        filled = int(round(width * done / max(self.total, 1)))
+        eta = wall / done * (self.total - done) if done else float("nan")
+        msg = (f"[{'#' * filled}{'.' * (width - filled)}] {done}/{self.total} {self.label}"
+               + (f" ({failed} failed)" if failed else "")
+               + f"  {wall:5.0f} s" + (f", ~{eta:.0f} s left" if done < self.total and done
+                                        else "") + (f"  {last}" if last else ""))
+        if self.tty:
+            self.stream.write("\r" + msg.ljust(100) + ("\n" if done >= self.total else ""))
+        else:
+            self.stream.write(msg + "\n")
+        self.stream.flush()
+
+
+def _safe_call(fn: Callable[[dict[str, Any]], dict[str, Any]],
+               task: dict[str, Any]) -> dict[str, Any]:
+    """Run one task; an exception becomes a failure record (the campaign goes on)."""
+    t0 = time.perf_counter()
+    try:
+        out = fn(task)
+        out.setdefault("status", "ok")
+    except Exception as e:  # noqa: BLE001 - any failure of one trial is reported, not fatal
+        out = {"status": "failed", "error": f"{type(e).__name__}: {e}",
+               "traceback": traceback.format_exc()}
+    out["index"] = task["index"]
+    out.setdefault("seed", task.get("seed"))
+    out.setdefault("timing", {})["task_wall_s"] = round(time.perf_counter() - t0, 3)
+    return out
+
+
+def default_workers() -> int:
+    """Worker processes by default: the cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def execute(fn: Callable[[dict[str, Any]], dict[str, Any]], tasks: Sequence[dict[str, Any]],
+            *, workers: int | None = None, scheduler: str | None = None,
+            progress: Progress | None = None,
+            on_result: Callable[[dict[str, Any]], None] | None = None) -> list[dict[str, Any]]:
+    """Run `fn` on every task; results in task-index order, whatever the executor.
+
+    Args:
+        fn: a module-level function (picklable) of one task dict with an ``index`` key.
+        tasks: the tasks, submitted in the given order (put the longest first).
+        workers: process-pool size; 0 runs in this process (debugging); None = cores.
+        scheduler: a Dask scheduler address (``tcp://host:8786``); overrides ``workers``.
+        progress: a progress bar to update as tasks finish.
+        on_result: called in this process with each result as it arrives.
+    """
+    call = functools.partial(_safe_call, fn)
+    results: dict[int, dict[str, Any]] = {}
+
+    def collect(res: dict[str, Any]) -> None:
+        results[res["index"]] = res
+        if on_result is not None:
+            on_result(res)
+        if progress is not None:
+            failed = sum(r["status"] != "ok" for r in results.values())
+            progress.update(len(results), failed,
+                            last=f"#{res['index']} {res['status']}")
+
+    if scheduler:
+        from dask.distributed import Client, as_completed
+
+        with Client(scheduler, set_as_default=False) as client:
+            futures = client.map(call, list(tasks), pure=False)
+            index_of = {f.key: t["index"] for f, t in zip(futures, tasks, strict=True)}
+            for fut in as_completed(futures):
+                try:
+                    res = fut.result()
+                except Exception as e:  # noqa: BLE001 - a lost worker, a pickling error
+                    res = _lost(tasks, index_of[fut.key], e)
+                collect(res)
+    elif workers == 0:
+        for t in tasks:
+            collect(call(t))
+    else:
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        n = workers or default_workers()
+        # spawn: a fresh interpreter per worker; forking a parent that may hold threads
+        # (Dask, matplotlib) or a Drake context is not safe.
+        with ProcessPoolExecutor(max_workers=min(n, len(tasks)) or 1,
+                                 mp_context=mp.get_context("spawn")) as pool:
+            futs = {pool.submit(call, t): t["index"] for t in tasks}
+            for fut in as_completed(futs):
+                try:
+                    res = fut.result()
+                except Exception as e:  # noqa: BLE001 - a crashed worker process
+                    res = _lost(tasks, futs[fut], e)
+                collect(res)
+    return [results[k] for k in sorted(results)]
+
+
+def _lost(tasks: Sequence[dict[str, Any]], index: int, e: BaseException) -> dict[str, Any]:
+    task = next(t for t in tasks if t["index"] == index)
+    return {"status": "failed", "index": index, "seed": task.get("seed"),
+            "error": f"worker lost: {type(e).__name__}: {e}", "traceback": "",
+            "timing": {}}
+
+
+# --- one trial (runs in a worker) --------------------------------------------------------
+
+def label_hits(events: Sequence[Event], labels: Sequence[Label],
+               prior: float = PRIOR) -> list[bool]:
+    """Per label, whether an event of its kind overlaps [start - prior, end] (as `score`)."""
+    return [any(e.kind == lab.kind and e.start <= lab.end and e.end >= lab.start - prior
+                for e in events) for lab in labels]
+
+
+def steady_state(mu_hat: np.ndarray, fc_hat: np.ndarray,
+                 updated: np.ndarray) -> dict[str, Any]:
+    """Steady-state estimate (module docstring): medians over the last third of updates."""
+    idx = np.flatnonzero(np.asarray(updated) > 0.5)
+    out: dict[str, Any] = {"updates": int(len(idx)), "mu": None, "fc": None, "ft_3n": None}
+    if len(idx) >= MIN_UPDATES:
+        tail = idx[len(idx) - max(1, len(idx) // 3):]
+        mu = float(np.median(np.asarray(mu_hat)[tail]))
+        fc = float(np.median(np.asarray(fc_hat)[tail]))
+        out.update(mu=mu, fc=fc, ft_3n=F_N_REF * mu + fc)
+    return out
+
+
+def _scored(t: np.ndarray, condition: np.ndarray, labels: list[Label],
+            mechanisms: list[str]) -> dict[str, Any]:
+    from monitor.scoring import events_from_conditions, score
+
+    events = events_from_conditions(t, condition.astype(int))
+    sc = score(events, labels, prior=PRIOR)
+    hits = label_hits(events, labels)
+    hard = [h for h, m in zip(hits, mechanisms, strict=True) if m == "hard_obstruction"]
+    return {"score": sc.to_dict(), "events": [e.to_dict() for e in events],
+            "label_detected": hits, "hard_obstructions": len(hard),
+            "hard_obstructions_caught": int(sum(hard))}
+
+
+def _first_anomaly(summary: dict[str, Any]) -> dict[str, Any] | None:
+    return summary["anomalies"][0] if summary.get("anomalies") else None
+
+
+def run_trial(task: dict[str, Any]) -> dict[str, Any]:
+    """Simulate one trial and reduce it to a JSON-able record (see the module docstring).
+
+    Task keys: ``index``, ``seed``, ``spec`` (TrialSpec), ``out_dir`` (the trial folder),
+    ``compare`` (also fly without the monitor), ``replay_kalman`` (replay kalman on the
+    log).
+    """
+    from diagrams.run_log import labels_from_truth
+    from diagrams.simulate import run_cut
+    from monitor import MonitorParams, run_monitor
+    from systems.mli_contact_plant import MECHANISM_CODES
+
+    spec: TrialSpec = task["spec"]
+    out = Path(task["out_dir"])
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "scenario.toml").write_text(to_toml(
+        scenario_to_dict(spec.scenario),
+        header=f"{spec.name} of an mlicut campaign ({spec.category}, {spec.strategy}); "
+               f"re-run alone:\n  mlicut simulate --scenario {out / 'scenario.toml'}"))
+    mech_name = {v: k for k, v in MECHANISM_CODES.items()}
+    scenario = spec.scenario
+
+    on = run_cut(scenario, out / "monitor_on", monitor_enabled=True, record=False)
+    log = on.log
+    t = log["t"]
+    labels = labels_from_truth(t, log["truth_kind"])
+    mechanisms = [mech_name.get(int(log["truth_mechanism"][min(int(np.searchsorted(t, lab.start)),
+                                                                len(t) - 1)]), "unknown")
+                  for lab in labels]
+    estimator = scenario.monitor.get("estimator", "paper")
+    rec: dict[str, Any] = {
+        "status": "ok", "index": spec.index, "seed": spec.seed, "name": spec.name,
+        "category": spec.category, "force_control": spec.force_control,
+        "excitation": spec.excitation, "strategy": spec.strategy, "flavour": spec.flavour,
+        "duration_s": scenario.duration,
+        "scheduled": [a.kind for a in scenario.anomalies],
+        "labels": [dict(lab.to_dict(), mechanism=m) for lab, m in zip(labels, mechanisms,
+                                                                      strict=True)],
+        "estimators": {},
+        "cut_progress_m": on.summary["cut_progress_m"],
+        "planned_end_m": scenario.cut.start + scenario.cut.length,
+        "aborts": len(on.summary["aborts"]),
+        "log": str(Path(spec.name) / "monitor_on" / "log.csv"),
+        "timing": {"on_wall_s": on.summary["wall_time_s"]},
+    }
+    rec["completed"] = bool(rec["cut_progress_m"] >= rec["planned_end_m"] - COMPLETE_TOL
+                            and "hard_obstruction" not in mechanisms)
+    in_loop = _scored(t, log["condition"], labels, mechanisms)
+    in_loop["steady"] = steady_state(log["mu_hat"], log["fc_hat"], log["updated"])
+    in_loop["source"] = "in the loop"
+    # The replay of the in-loop estimator on the log: how faithfully the logged inputs
+    # (6 significant digits) reproduce the on-board conditions; tune's baseline.
+    base = MonitorParams.from_dict({k: v for k, v in scenario.monitor.items()})
+    rep = run_monitor(base, t, log["f_t"], log["f_n"], log["speed"])
+    in_loop["replay_agreement"] = float(np.mean(rep.condition == log["condition"].astype(int)))
+    rec["estimators"][estimator] = in_loop
+    if task.get("replay_kalman") and estimator != "kalman":
+        kal = run_monitor(base.replace(estimator="kalman"), t, log["f_t"], log["f_n"],
+                          log["speed"])
+        k = _scored(t, kal.condition, labels, mechanisms)
+        k["steady"] = steady_state(kal.mu_hat, kal.fc_hat, kal.updated)
+        k["source"] = "replayed on the log"
+        rec["estimators"]["kalman"] = k
+
+    first = _first_anomaly(on.summary)
+    rec["on_off"] = None
+    if task.get("compare") and first is not None:
+        horizon = 2 * scenario.link.latency + scenario.operator.reaction_time + 2.0
+        off_duration = min(scenario.duration, first["onset"] + horizon + 0.5)
+        off = run_cut(scenario.with_duration(off_duration), out / "monitor_off",
+                      monitor_enabled=False, record=False)
+        rec["timing"]["off_wall_s"] = off.summary["wall_time_s"]
+        off_first = next((a for a in off.summary["anomalies"] if a["kind"] == first["kind"]),
+                         None)
+        rec["on_off"] = {
+            "kind": first["kind"], "mechanism": mechanisms[0] if mechanisms else "unknown",
+            "onset_s": first["onset"],
+            "onset_off_s": None if off_first is None else off_first["onset"],
+            "travel_mm_on": 1000 * first["travel_after_onset_m"],
+            "travel_mm_off": None if off_first is None
+            else 1000 * off_first["travel_after_onset_m"],
+            "peak_N_on": first["peak_force_after_onset_N"],
+            "peak_N_off": None if off_first is None else off_first["peak_force_after_onset_N"],
+            "stop_delay_s_on": first["stop_delay_s"],
+            "stop_delay_s_off": None if off_first is None else off_first["stop_delay_s"],
+            "horizon_s": horizon,
+        }
+    from diagrams.run_log import json_safe
+
+    (out / "trial.json").write_text(json.dumps(json_safe(rec), indent=2) + "\n")
+    return rec
+
+
+# --- campaign ---------------------------------------------------------------------------
+
+@dataclass
+class CampaignResult:
+    """What `run_campaign` produced."""
+
+    out_dir: Path
+    specs: list[TrialSpec]
+    results: list[dict[str, Any]]
+    tables: dict[str, Any]
+    wall_s: float
+    doc: dict[str, Any] = field(default_factory=dict)
+
+
+def run_campaign(out_dir: Path, *, trials: int = PAPER_TRIALS, seed: int = 0,
+                 specs: list[TrialSpec] | None = None, workers: int | None = None,
+                 scheduler: str | None = None, estimator: str = "paper",
+                 monitor_overrides: dict[str, Any] | None = None, compare: bool = True,
+                 show_progress: bool = True, plots: bool = True,
+                 max_duration: float = MAX_DURATION) -> CampaignResult:
+    """Design (unless `specs` is given), run, score and write a campaign into `out_dir`.
+
+    Writes ``campaign.json`` (design, per-trial records, tables, timing), ``tables.txt``
+    (Tables III-V and the on/off table as printed), ``campaign.png``, and a folder per
+    trial (kept whatever happens to the others).
+
+    Args:
+        estimator: "paper" or "kalman" in the loop, or "both" (paper in the loop, kalman
+            replayed on the same logs; see the module docstring).
+        monitor_overrides: MonitorParams fields applied to every trial (e.g. a tuned set).
+        compare: also fly every trial without the monitor (truncated; module docstring).
+    """
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    if specs is None:
+        specs = design_trials(trials, seed, max_duration=max_duration)
+    overrides = dict(monitor_overrides or {})
+    # "both": the paper's estimator in the loop, kalman replayed.
+    overrides["estimator"] = "paper" if estimator == "both" else estimator
+    specs = [replace(s, scenario=replace(s.scenario, monitor={**s.scenario.monitor,
+                                                              **overrides}))
+             for s in specs]
+    tasks = [{"index": s.index, "seed": s.seed, "spec": s, "out_dir": str(out_dir / s.name),
+              "compare": compare, "replay_kalman": estimator == "both"} for s in specs]
+    # Longest first: the pool then finishes with short trials, not one long straggler.
+    tasks.sort(key=lambda t: (-t["spec"].scenario.duration, t["index"]))
+    t0 = time.perf_counter()
+    prog = Progress(len(tasks), "trials", enabled=show_progress)
+    results = execute(run_trial, tasks, workers=workers, scheduler=scheduler, progress=prog)
+    wall = time.perf_counter() - t0
+    tables = build_tables(results)
+    n_workers = (None if scheduler else (workers or default_workers()) if workers != 0 else 1)
+    doc = {
+        "design": {"trials": len(specs), "seed": seed, "estimator": estimator,
+                   "monitor_overrides": overrides, "compare": compare,
+                   "scheduled": scheduled_counts(specs),
+                   "definitions": {"min_updates": MIN_UPDATES,
+                                   "complete_tolerance_m": COMPLETE_TOL,
+                                   "f_n_ref_N": F_N_REF, "prior_s": PRIOR}},
+        "trials": [s.to_dict() for s in specs],
+        "results": results,
+        "tables": tables,
+        "timing": {"wall_s": round(wall, 2), "workers": n_workers, "scheduler": scheduler,
+                   "trials_per_min": round(60.0 * len(results) / wall, 3) if wall else None,
+                   "simulated_s": round(sum(s.scenario.duration for s in specs), 1)},
+    }
+    from diagrams.run_log import json_safe
+
+    (out_dir / "campaign.json").write_text(json.dumps(json_safe(doc), indent=1) + "\n")
+    (out_dir / "tables.txt").write_text(format_report(tables) + "\n")
+    if plots:
+        plot_campaign(out_dir / "campaign.png", results, tables)
+    return CampaignResult(out_dir, specs, results, tables, wall, doc)
+
+
+def load_campaign(path: Path) -> dict[str, Any]:
+    """campaign.json of a campaign folder (or the file itself)."""
+    from monitor.errors import InputError
+
+    p = Path(path)
+    if p.is_dir():
+        p = p / "campaign.json"
+    try:
+        return json.loads(p.read_text())
+    except OSError as e:
+        raise InputError(f"cannot read campaign: {e.strerror}", path=p) from None
+    except json.JSONDecodeError as e:
+        raise InputError(f"not a campaign.json: {e}", path=p) from None
+
+
+# --- tables -----------------------------------------------------------------------------
+
+def build_tables(results: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """Tables III-V and the on/off comparison from trial records (sorted by index)."""
+    ok = [r for r in results if r["status"] == "ok"]
+    failed = [{"index": r["index"], "seed": r.get("seed"), "error": r.get("error")}
+              for r in results if r["status"] != "ok"]
+    estimators = sorted({e for r in ok for e in r["estimators"]},
+                        key=lambda e: (e != "paper", e))
+    table3 = {}
+    for est in estimators:
+        recs = [r["estimators"][est] for r in ok if est in r["estimators"]]
+        total = Score.combine(Score.from_dict(x["score"]) for x in recs)
+        table3[est] = {
+            "score": total.to_dict(),
+            "hard_obstructions": sum(x["hard_obstructions"] for x in recs),
+            "hard_obstructions_caught": sum(x["hard_obstructions_caught"] for x in recs),
+            "source": recs[0]["source"] if recs else "",
+        }
+    steady = {}
+    for est in estimators:
+        t4, t5 = [], []
+        for r in ok:
+            x = r["estimators"].get(est)
+            if x is None or x["steady"]["mu"] is None:
+                continue
+            row = {"trial": r["index"], "category": r["category"],
+                   "updates": x["steady"]["updates"], "mu": x["steady"]["mu"],
+                   "fc": x["steady"]["fc"], "ft_3n": x["steady"]["ft_3n"]}
+            if r["force_control"]:
+                t4.append(row)
+            elif r["completed"]:
+                t5.append(row)
+        steady[est] = {"table4": t4, "table5": t5}
+    on_off = [dict(r["on_off"], trial=r["index"]) for r in ok if r.get("on_off")]
+    counts = {
+        "trials": len(results), "ok": len(ok), "failed": len(failed),
+        "force_control": sum(r["force_control"] for r in ok),
+        "force_control_with_updates": len(steady[estimators[0]]["table4"]) if estimators
+        else 0,
+        "completed_no_fc": sum((not r["force_control"]) and r["completed"] for r in ok),
+        "no_fc": sum(not r["force_control"] for r in ok),
+    }
+    return {"table3": table3, "steady": steady, "on_off": on_off, "failed": failed,
+            "counts": counts}
+
+
+def _f(x: float | None, fmt: str) -> str:
+    return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else format(x, fmt)
+
+
+def format_report(tables: dict[str, Any]) -> str:
+    """Tables III-V, the hard-obstruction count and the on/off table, as text."""
+    lines: list[str] = []
+    c = tables["counts"]
+    lines.append(f"{c['ok']} of {c['trials']} trials completed the simulation"
+                 + (f"; {c['failed']} FAILED:" if c["failed"] else ""))
+    for f in tables["failed"]:
+        lines.append(f"  trial {f['index']} (seed {f['seed']}): {f['error']}")
+    for est, t3 in tables["table3"].items():
+        lines.append("")
+        lines.append(f"Table III - estimator performance, {est} estimator ({t3['source']})")
+        lines.append(format_table(Score.from_dict(t3["score"])))
+        lines.append(f"Hard obstructions caught: {t3['hard_obstructions_caught']} of "
+                     f"{t3['hard_obstructions']}")
+    for est, st in tables["steady"].items():
+        for key, title in (("table4", "Table IV - force-control trials with estimator "
+                                      f"updates (>= {MIN_UPDATES})"),
+                           ("table5", "Table V - trials without force control that "
+                                      "completed")):
+            rows = st[key]
+            lines.append("")
+            lines.append(f"{title}, {est} estimator: {len(rows)} trials")
+            lines.append(f"  {'trial':>5s} {'category':>10s} {'updates':>8s} "
+                         f"{'mu_steady':>10s} {'Fc_steady':>10s} {'Ft@3N':>8s}")
+            for r in rows:
+                lines.append(f"  {r['trial']:5d} {r['category']:>10s} {r['updates']:8d} "
+                             f"{r['mu']:10.2f} {r['fc']:10.2f} {r['ft_3n']:8.2f}")
+    rows = tables["on_off"]
+    lines.append("")
+    lines.append("Monitor on vs off, first labeled anomaly of each trial (over the horizon "
+                 "2 x latency + reaction + 2 s)")
+    lines.append(f"  {'trial':>5s} {'mechanism':>16s} {'onset':>6s}  {'travel on':>9s} "
+                 f"{'off (mm)':>8s}  {'peak on':>7s} {'off (N)':>7s}  {'stop on':>7s} "
+                 f"{'off (s)':>7s}")
+    for r in rows:
+        lines.append(f"  {r['trial']:5d} {r['mechanism']:>16s} {r['onset_s']:6.2f}  "
+                     f"{_f(r['travel_mm_on'], '9.1f')} {_f(r['travel_mm_off'], '8.1f')}  "
+                     f"{_f(r['peak_N_on'], '7.2f')} {_f(r['peak_N_off'], '7.2f')}  "
+                     f"{_f(r['stop_delay_s_on'], '7.2f')} {_f(r['stop_delay_s_off'], '7.2f')}")
+    paired = [r for r in rows if r["travel_mm_off"] is not None]
+    if paired:
+        mean = {k: float(np.mean([r[k] for r in paired]))
+                for k in ("travel_mm_on", "travel_mm_off", "peak_N_on", "peak_N_off")}
+        lines.append(f"  mean travel after onset: {mean['travel_mm_on']:.1f} mm with the "
+                     f"monitor, {mean['travel_mm_off']:.1f} mm without; mean peak F_t "
+                     f"{mean['peak_N_on']:.2f} N vs {mean['peak_N_off']:.2f} N "
+                     f"({len(paired)} trials)")
+    return "\n".join(lines)
+
+
+def plot_campaign(path: Path, results: Sequence[dict[str, Any]],
+                  tables: dict[str, Any]) -> None:
+    """campaign.png: Table III bars, steady estimates, on/off travel and peak force."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(2, 2, figsize=(12, 8.5))
+    kinds = ("bunching", "tearing", "sliding")
+    ests = list(tables["table3"])
+    width = 0.8 / max(1, 3 * len(ests))
+    x = np.arange(len(kinds))
+    for j, est in enumerate(ests):
+        sc = tables["table3"][est]["score"]["kinds"]
+        for q, (key, colour) in enumerate((("labeled", "0.6"), ("false_positives", "tab:orange"),
+                                           ("false_negatives", "tab:red"))):
+            off = (j * 3 + q) * width - 0.4 + width / 2
+            ax[0, 0].bar(x + off, [sc[k][key] for k in kinds], width, color=colour,
+                         alpha=1.0 if j == 0 else 0.5,
+                         label=f"{key.replace('_', ' ')} ({est})")
+    ax[0, 0].set_xticks(x, kinds)
+    ax[0, 0].set_title("Table III: labeled, false positives, false negatives")
+    ax[0, 0].legend(fontsize=7)
+    est0 = ests[0] if ests else None
+    if est0:
+        for key, marker, lab in (("table4", "o", "force control (IV)"),
+                                 ("table5", "s", "no force control, completed (V)")):
+            rows = tables["steady"][est0][key]
+            ax[0, 1].scatter([r["mu"] for r in rows], [r["fc"] for r in rows], marker=marker,
+                             label=lab)
+        mu = np.linspace(0.0, 1.2, 10)
+        for ft in (4, 5, 6, 7, 8):
+            ax[0, 1].plot(mu, ft - F_N_REF * mu, color="0.85", lw=0.8, zorder=0)
+        ax[0, 1].set_xlabel("mu_steady")
+        ax[0, 1].set_ylabel("F_c,steady (N)")
+        ax[0, 1].set_title(f"steady estimates ({est0}); grey: F_t at 3 N = 4..8 N")
+        ax[0, 1].legend(fontsize=7)
+    rows = [r for r in tables["on_off"] if r["travel_mm_off"] is not None]
+    idx = np.arange(len(rows))
+    for a, (k_on, k_off, ylab) in zip(ax[1], (("travel_mm_on", "travel_mm_off",
+                                                "travel after onset (mm)"),
+                                               ("peak_N_on", "peak_N_off",
+                                                "peak F_t after onset (N)")), strict=True):
+        a.bar(idx - 0.2, [r[k_on] for r in rows], 0.4, label="monitor on")
+        a.bar(idx + 0.2, [r[k_off] for r in rows], 0.4, label="monitor off")
+        a.set_xticks(idx, [f"{r['trial']}\n{r['mechanism'][:5]}" for r in rows], fontsize=7)
+        a.set_ylabel(ylab)
+        a.legend(fontsize=7)
+    ax[1, 0].set_title("first anomaly of each trial: monitor on vs off")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)

@@ -1,0 +1,123 @@
+"""`mlicut evaluate`: the paper's evaluation campaign (Section IV, Tables III-V) in simulation.
+
+    mlicut evaluate [--trials N] [--seed S] [--out DIR] [--workers K] [--scheduler ADDRESS]
+                    [--estimator paper|kalman|both] [--params P.toml] [--no-compare]
+                    [--max-duration S] [--no-progress]
+
+Designs N trials after the paper (22 by default: 9 under force control at 3 N, 4 of them
+with set-point excitation, 13 without; both cutting strategies; 56 bunching-type, 21
+tearing and 22 slipping anomalies, gradual bunching, sinking, hard obstructions and slow
+cuts near the motion threshold), runs them in a process pool (or on Dask with
+``--scheduler``), scores them against the simulation's ground truth with the paper's
+protocol and writes DIR/campaign.json, DIR/tables.txt, DIR/campaign.png and a folder per
+trial (scenario.toml to re-run it alone, monitor_on/ and monitor_off/ run folders,
+trial.json). See diagrams/campaign.py for the definitions (steady state, completed, the
+truncated monitor-off runs) and for why ``--estimator both`` replays kalman on the logs
+instead of re-simulating.
+
+Exit code 0; 1 if some trial failed (reported with its seed; the rest is written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+# The paper's figures (Section IV), reported against in the output.
+TARGET_FP = 0.10
+TARGET_FN = 0.04
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Register the evaluate options."""
+    p.add_argument("--trials", type=int, default=22, help="number of trials (default 22)")
+    p.add_argument("--seed", type=int, default=0, help="campaign seed (default 0)")
+    p.add_argument("--out", type=Path, default=None,
+                   help="campaign folder (default: a fresh runs/campaign-<time>/)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="worker processes (default: all cores; 0 = in this process)")
+    p.add_argument("--scheduler", default=None,
+                   help="Dask scheduler address (tcp://host:port): run the trials there")
+    p.add_argument("--estimator", choices=("paper", "kalman", "both"), default="paper",
+                   help="estimator in the loop; both = paper in the loop and kalman "
+                        "replayed on the same logs (default paper)")
+    p.add_argument("--params", type=Path, default=None,
+                   help="monitor parameters TOML for every trial (e.g. from `mlicut tune`)")
+    p.add_argument("--no-compare", action="store_true",
+                   help="skip the monitor-off runs (and the on/off table)")
+    p.add_argument("--max-duration", type=float, default=40.0,
+                   help="cap on each trial's simulated time (s, default 40)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def default_out_dir() -> Path:
+    """runs/campaign-<YYYYmmdd-HHMMSS>, made unique if it exists."""
+    base = Path("runs") / f"campaign-{time.strftime('%Y%m%d-%H%M%S')}"
+    out, k = base, 1
+    while out.exists():
+        k += 1
+        out = base.with_name(f"{base.name}-{k}")
+    return out
+
+
+def targets_text(tables: dict) -> list[str]:
+    """Lines comparing each Table III with the paper's targets."""
+    lines = []
+    for est, t3 in tables["table3"].items():
+        sc = t3["score"]
+        fp, fn = sc["fp_rate"], sc["fn_rate"]
+        hard_ok = t3["hard_obstructions_caught"] == t3["hard_obstructions"]
+
+        def ok(x, lim):
+            return "n/a" if x is None or math.isnan(x) else ("met" if x <= lim else "NOT met")
+
+        lines.append(
+            f"targets ({est}): FP rate {'-' if fp is None else f'{100 * fp:.0f}%'} <= 10% "
+            f"{ok(fp, TARGET_FP)}; FN rate {'-' if fn is None else f'{100 * fn:.0f}%'} <= 4% "
+            f"{ok(fn, TARGET_FN)}; hard obstructions {t3['hard_obstructions_caught']}/"
+            f"{t3['hard_obstructions']} {'met' if hard_ok else 'NOT met'}")
+    return lines
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the campaign; returns the exit code."""
+    from diagrams.campaign import format_report, run_campaign
+    from monitor import MonitorParams
+    from monitor.errors import InputError
+
+    if args.trials < 1:
+        raise InputError(f"must be >= 1, got {args.trials}", field="--trials")
+    if args.seed < 0:
+        raise InputError(f"must be >= 0, got {args.seed}", field="--seed")
+    if args.workers is not None and args.workers < 0:
+        raise InputError(f"must be >= 0, got {args.workers}", field="--workers")
+    if not args.max_duration > 5.0:
+        raise InputError(f"must be > 5 s, got {args.max_duration}", field="--max-duration")
+    overrides = {}
+    if args.params is not None:
+        overrides = {k: v for k, v in MonitorParams.from_toml(args.params).to_dict().items()
+                     if v is not None}
+        # --estimator decides the estimator, whatever the file says.
+        overrides.pop("estimator", None)
+    out = args.out or default_out_dir()
+    where = f"Dask at {args.scheduler}" if args.scheduler else (
+        "this process" if args.workers == 0 else
+        f"{args.workers or 'all'} worker processes")
+    print(f"campaign: {args.trials} trials (seed {args.seed}, {args.estimator} estimator) on "
+          f"{where} into {out}/", file=sys.stderr)
+    res = run_campaign(out, trials=args.trials, seed=args.seed, workers=args.workers,
+                       scheduler=args.scheduler, estimator=args.estimator,
+                       monitor_overrides=overrides, compare=not args.no_compare,
+                       show_progress=not args.no_progress, max_duration=args.max_duration)
+    print(format_report(res.tables))
+    print()
+    for line in targets_text(res.tables):
+        print(line)
+    tm = res.doc["timing"]
+    print(f"{len(res.results)} trials ({tm['simulated_s']:.0f} s simulated with the monitor) in "
+          f"{res.wall_s:.1f} s wall")
+    print(f"wrote {out}/ (campaign.json, tables.txt, campaign.png, trial-*/)")
+    return 1 if res.tables["failed"] else 0
