@@ -334,6 +334,8 @@ def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
 
 
 def _toml_value(v: Any) -> str:
+    if isinstance(v, np.generic):  # numpy scalars (repr "np.float64(1.2)" is not TOML)
+        v = v.item()
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, int):
@@ -454,7 +456,8 @@ def execute(fn: Callable[[dict[str, Any]], dict[str, Any]], tasks: Sequence[dict
     if scheduler:
         from dask.distributed import Client, as_completed
 
-        with Client(scheduler, set_as_default=False) as client:
+        # as_completed looks the client up as the default one, hence set_as_default.
+        with Client(scheduler, set_as_default=True) as client:
             futures = client.map(call, list(tasks), pure=False)
             index_of = {f.key: t["index"] for f, t in zip(futures, tasks, strict=True)}
             for fut in as_completed(futures):

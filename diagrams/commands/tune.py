@@ -54,7 +54,7 @@ KINDS = ("bunching", "tearing", "sliding")
 # Parameters the sweep varies, in tune.csv's column order.
 SWEPT = ("obstruction_threshold", "tearing_threshold", "sliding_threshold",
          "observability_threshold", "window", "lambda_mu", "lambda_fc", "motion_threshold")
-COMMON_THRESHOLDS = tuple(round(x, 2) for x in np.linspace(0.6, 4.0, 35))
+COMMON_THRESHOLDS = tuple(round(float(x), 2) for x in np.linspace(0.6, 4.0, 35))
 WINDOWS = (50, 80, 100, 130, 160, 200, 260)  # samples (0.5-2.6 s at 100 Hz)
 LAMBDAS = (0.95, 0.97, 0.98, 0.99, 0.995, 0.999)
 MOTION_THRESHOLDS = (0.0005, 0.00075, 0.001, 0.0015)  # m/s

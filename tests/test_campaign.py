@@ -1,0 +1,181 @@
+"""The evaluation campaign: design, executors (process pool vs Dask), failures, tables, CLI."""
+
+from __future__ import annotations
+
+import copy
+import json
+import tomllib
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from diagrams.campaign import (
+    MIN_UPDATES,
+    PAPER_TRIALS,
+    build_tables,
+    design_trials,
+    format_report,
+    run_campaign,
+    scenario_to_dict,
+    scheduled_counts,
+    steady_state,
+    to_toml,
+)
+from diagrams.scenario import scenario_from_dict
+
+# --- design (no simulation) ---------------------------------------------------------------
+
+def test_default_design_follows_the_paper():
+    specs = design_trials()
+    assert len(specs) == PAPER_TRIALS
+    assert sum(s.force_control for s in specs) == 9
+    assert sum(s.force_control and s.excitation for s in specs) == 4
+    assert all(s.scenario.cut.excitation == s.excitation for s in specs)
+    assert {s.strategy for s in specs} == {"compression", "tension"}
+    counts = scheduled_counts(specs)
+    # The paper's 56 / 21 / 22, less anything dropped to fit the duration cap (noted).
+    dropped = sum(1 for s in specs for n in s.notes if n.startswith("dropped"))
+    assert counts["tearing"] == 21 and counts["sliding"] == 22
+    assert 56 - 2 * dropped <= counts["bunching"] <= 56
+    assert counts["hard_obstruction"] >= 3
+    kinds = [a for s in specs for a in s.scenario.anomalies]
+    assert any(a.kind == "bunching" and a.onset == "gradual" for a in kinds)
+    assert any(a.kind == "sinking" for a in kinds)
+    assert any(s.scenario.cut.speed < 0.002 for s in specs)  # near the motion threshold
+    # Tearing only where F_n < 0 can show it, slipping only where F_n > 0.
+    for s in specs:
+        for a in s.scenario.anomalies:
+            if a.kind == "tearing":
+                assert s.strategy == "tension"
+            if a.kind == "slipping":
+                assert s.strategy == "compression"
+    assert all(s.scenario.duration <= 40.0 for s in specs)
+    assert sum(s.scenario.duration for s in specs) <= 22 * 40.0
+
+
+def test_design_is_deterministic_and_per_trial():
+    a, b = design_trials(22, seed=3), design_trials(22, seed=3)
+    assert a == b
+    # Trial i does not depend on how many trials are designed (no shared RNG).
+    assert design_trials(5, seed=3)[4] == a[4]
+    assert design_trials(22, seed=4)[4] != a[4]
+    assert len({s.seed for s in a}) == len(a)
+
+
+def test_scenario_toml_round_trip():
+    spec = design_trials(3, seed=1)[1]
+    text = to_toml(scenario_to_dict(spec.scenario), header="a trial")
+    back = scenario_from_dict(tomllib.loads(text), source="x")
+    assert back == replace(spec.scenario, source="x")
+
+
+def test_steady_state_definition():
+    n = 300
+    mu = np.linspace(1.0, 0.5, n)
+    fc = np.linspace(2.0, 4.0, n)
+    updated = np.zeros(n)
+    updated[::2] = 1  # 150 updates
+    st = steady_state(mu, fc, updated)
+    tail = np.flatnonzero(updated)[-50:]
+    assert st["updates"] == 150
+    assert st["mu"] == pytest.approx(np.median(mu[tail]))
+    assert st["ft_3n"] == pytest.approx(3.0 * st["mu"] + st["fc"])
+    few = np.zeros(n)
+    few[:MIN_UPDATES - 1] = 1
+    assert steady_state(mu, fc, few)["mu"] is None
+
+
+# --- a small campaign through both executors ---------------------------------------------
+
+def _small_specs():
+    """Two short trials (~9 s simulated, one anomaly each) and one whose scenario raises."""
+    specs = design_trials(3, seed=0, max_duration=9.0, max_anomalies=1)
+    bad = specs[2]
+    bad = replace(bad, scenario=replace(bad.scenario,
+                                        cut=replace(bad.scenario.cut, seam="no_such_seam")))
+    return [specs[0], specs[1], bad]
+
+
+def _strip_timing(results):
+    out = copy.deepcopy(results)
+    for r in out:
+        r.pop("timing", None)
+        r.pop("traceback", None)  # paths of the worker's interpreter may differ
+    return out
+
+
+@pytest.fixture(scope="module")
+def campaigns(tmp_path_factory):
+    from dask.distributed import LocalCluster
+
+    specs = _small_specs()
+    base = tmp_path_factory.mktemp("campaign")
+    pool = run_campaign(base / "pool", specs=specs, workers=2, estimator="both",
+                        show_progress=False)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:
+        dask = run_campaign(base / "dask", specs=specs, scheduler=cluster.scheduler_address,
+                            estimator="both", show_progress=False, plots=False)
+    return pool, dask
+
+
+def test_pool_and_dask_give_identical_tables(campaigns):
+    pool, dask = campaigns
+    assert pool.tables == dask.tables
+    assert format_report(pool.tables) == format_report(dask.tables)
+    assert _strip_timing(pool.results) == _strip_timing(dask.results)
+    assert [r["index"] for r in pool.results] == [0, 1, 2]
+    doc = json.loads((pool.out_dir / "campaign.json").read_text())
+    assert set(doc["tables"]["table3"]) == {"paper", "kalman"}
+    assert (pool.out_dir / "tables.txt").read_text().startswith("2 of 3 trials")
+    assert (pool.out_dir / "campaign.png").stat().st_size > 0
+
+
+def test_failing_trial_is_reported_and_the_rest_complete(campaigns):
+    pool, _ = campaigns
+    bad = pool.results[2]
+    assert bad["status"] == "failed"
+    assert bad["seed"] == pool.specs[2].seed
+    assert "no_such_seam" in bad["error"]
+    assert pool.tables["failed"] == [{"index": 2, "seed": bad["seed"], "error": bad["error"]}]
+    assert f"seed {bad['seed']}" in format_report(pool.tables)
+    for r, spec in zip(pool.results[:2], pool.specs[:2], strict=True):
+        assert r["status"] == "ok"
+        folder = pool.out_dir / spec.name
+        assert (folder / "monitor_on" / "log.csv").is_file()
+        assert json.loads((folder / "trial.json").read_text())["index"] == r["index"]
+        assert (folder / "scenario.toml").is_file()
+        # The in-loop monitor and its replay on the logged inputs agree.
+        assert r["estimators"]["paper"]["replay_agreement"] > 0.99
+
+
+def test_build_tables_selects_table4_and_table5_rows():
+    def rec(i, fc, completed, mu):
+        steady = {"updates": 100, "mu": mu, "fc": 4.0, "ft_3n": 3 * mu + 4.0}
+        score = {"trials": 1, "kinds": {k: {"labeled": 1, "detected": 1, "false_positives": 0,
+                                            "false_negatives": 0, "delays": [0.1]}
+                                        for k in ("bunching", "tearing", "sliding")}}
+        return {"status": "ok", "index": i, "category": "fc" if fc else "no-fc",
+                "force_control": fc, "completed": completed, "on_off": None,
+                "estimators": {"paper": {"score": score, "hard_obstructions": 1,
+                                         "hard_obstructions_caught": 1, "source": "x",
+                                         "steady": steady}}}
+
+    results = [rec(0, True, False, 0.3), rec(1, False, True, 0.5), rec(2, False, False, 0.7),
+               {"status": "failed", "index": 3, "seed": 9, "error": "boom"}]
+    t = build_tables(results)
+    assert [r["trial"] for r in t["steady"]["paper"]["table4"]] == [0]
+    assert [r["trial"] for r in t["steady"]["paper"]["table5"]] == [1]
+    assert t["table3"]["paper"]["score"]["labeled"] == 9
+    assert t["counts"]["failed"] == 1
+
+
+def test_evaluate_cli_rejects_bad_options(capsys):
+    from diagrams.cli import main
+
+    assert main(["evaluate", "--trials", "0"]) == 2
+    assert "--trials" in capsys.readouterr().err
+    assert main(["evaluate", "--workers", "-1"]) == 2
+    assert main(["tune", "--campaign", str(Path("/nonexistent/campaign"))]) == 2
