@@ -129,7 +129,13 @@ class MaterialParams:
         static_ratio: breakaway force / kinetic force at rest (–, ≥ 1).
         stick_velocity: a sliding blade sticks again once its bristle is no longer
             saturated and it moves slower than this (m/s).
-        stick_stiffness: bristle (pre-sliding) stiffness along the seam (N/m).
+        stick_stiffness: bristle (pre-sliding) stiffness along the seam (N/m). Stuck, the
+            blade creeps at (dF/dt)/stick_stiffness while the push on it changes: at the
+            ≈ 10–30 N/s at which the controller builds up force at a cutting start that is
+            0.1–0.3 mm/s, and it moves breakaway/stick_stiffness ≈ 0.07 mm before it breaks
+            away, well below a 1 mm/s motion threshold (a 2e4 N/m bristle crept 0.36 mm at
+            over 1 mm/s, which reads as cutting motion with F_t far below μ_k|F_n| + F_c).
+            1e5 N/m is the stiffest the one-tick force lag allows at 1 ms.
         stick_damping: bristle damping while sticking (N·s/m).
         normal_stiffness: MLI normal stiffness (N/m); soft: 3 N presses ≈ 1 mm.
         normal_damping: MLI normal damping (N·s/m).
@@ -158,7 +164,7 @@ class MaterialParams:
     correlation_length: float = 0.05
     static_ratio: float = 1.3
     stick_velocity: float = 1.0e-3
-    stick_stiffness: float = 2.0e4
+    stick_stiffness: float = 1.0e5
     stick_damping: float = 150.0
     normal_stiffness: float = 3.0e3
     normal_damping: float = 30.0

@@ -386,6 +386,24 @@ def test_static_friction_holds_below_breakaway_and_releases_above():
     assert go.Ft[-1] == pytest.approx(go.predicted()[-1], abs=0.02)
 
 
+def test_stuck_blade_barely_creeps_while_the_push_rises_to_breakaway():
+    """Pre-sliding is micro-motion: a push rising at a cutting start's rate (≈ 13 N/s, the
+    controller building up force against a stuck blade) must not move the blade at a speed
+    a motion threshold of 1 mm/s could take for cutting, nor creep a visible distance. With
+    the former 2e4 N/m bristle it crept 0.3 mm at ≈ 0.65 mm/s before breakaway (≈ 1.5 mm/s
+    at the controller's faster rates), so the Task Monitor saw a 'moving' blade whose F_t was
+    still far below μ_k|F_n| + F_c and flagged SLIDING."""
+    mat = MaterialParams()
+    probe = simulate(push_law(fx=0.0), 0.3, seed=3)
+    kinetic = probe.mli.mu_k(S0) * probe.Fn[-1] + probe.mli.F_c(S0)
+    breakaway = mat.static_ratio * kinetic
+    run = simulate(push_law(fx=0.95 * breakaway, ramp=0.5), 0.9, seed=3)
+    w = run.window(0.3, 0.9)
+    assert np.all(np.abs(run.tip[3][w]) < 3e-4)  # < 0.3 mm/s throughout the rise
+    assert np.all(np.abs(run.tip[0][w] - S0) < 1e-4)  # pre-sliding < 0.1 mm
+    np.testing.assert_allclose(run.Ft[run.window(0.85, 0.9)], 0.95 * breakaway, rtol=0.01)
+
+
 def test_bunching_raises_resistance():
     a = AnomalySpec("bunching", start=2.0, duration=1.5, magnitude=4.0)
     run = simulate(cutting_law(), 4.0, anomalies=[a])
