@@ -126,6 +126,13 @@ class CutPlan:
         stop_time: after reacting, hold for this long before backing off (s).
         backoff: distance to back off along the seam (m, ≥ 0).
         backoff_speed: back-off speed (m/s).
+        speed_ramp_time: every motion along the seam (cutting, back-off) starts from rest and
+            comes to rest smoothly: the speed follows a smoothstep 3x²−2x³ from 0 to the
+            cruise speed over this time, and back to 0 over this time at a stop (s; 0 = speed
+            steps, as a script would command). A move too short to reach cruise speed peaks
+            lower with the same shape. A human operator's hand does not step the speed, and
+            the robot must not see a velocity step either: the hybrid controller's velocity
+            feed-forward would turn it into a force step on a blade held by static friction.
         wait: after the back-off, wait this long before resuming (s).
         resume_hold: after sending the resume, hold this long before cutting again (s), so
             the robot re-arms while it is at rest.
@@ -155,6 +162,7 @@ class CutPlan:
     stop_time: float = 0.5
     backoff: float = 0.004
     backoff_speed: float = 0.005
+    speed_ramp_time: float = 0.5
     wait: float = 1.0
     resume_hold: float = 0.5
     seed: int = 0
@@ -184,6 +192,7 @@ class CutPlan:
             "wait",
             "resume_hold",
             "start_time",
+            "speed_ramp_time",
         ):
             if getattr(self, name) < 0.0:
                 raise ValueError(f"CutPlan.{name} must be >= 0")
@@ -205,12 +214,21 @@ class OperatorState:
 
     Motion is piecewise analytic: each phase has an anchor (t0, s0, z0, tau0) and the
     command at time t is a closed-form function of it, so phase boundaries fall at their
-    exact times whatever the tick.
+    exact times whatever the tick. Motion along the seam is a smooth move (see `_move`):
+    cutting and backing-off phases start one at their anchor; a hold phase entered while
+    moving (a reaction, a time pause) carries on the move's deceleration to rest.
     """
 
     phase: int = PHASE_APPROACH
     t0: float = 0.0  # anchor time of the current phase (s)
     s0: float = 0.0  # seam coordinate at the anchor (m)
+    # The smooth move along the seam under way at the anchor (mv_speed == 0: none): ramp
+    # time (s), signed cruise speed (m/s), start of its deceleration (s from the move's
+    # start, inf if none is planned), and how far into the move the anchor is (s).
+    mv_ramp: float = 0.0
+    mv_speed: float = 0.0
+    mv_dec: float = _INF
+    mv_tau: float = 0.0
     z0: float = 0.0  # height held in hold phases (m)
     tau0: float = 0.0  # cutting time accumulated at the anchor (s), drives the depth drift
     next_pause_s: int = 0  # index of the next pending s-pause (sorted by s)
@@ -233,6 +251,45 @@ class OperatorState:
 
     def __deepcopy__(self, memo: dict):
         return self
+
+
+def _move(tau: float, ramp: float, speed: float, dec: float) -> tuple[float, float]:
+    """Distance (m) and speed (m/s) ``tau`` s into a smooth move along the seam.
+
+    The speed rises from 0 to ``speed`` (signed) as 3x²−2x³, x = tau/ramp, holds, and from
+    ``dec`` (≥ ramp) falls back to 0 the same way over ``ramp``. ramp = 0: speed steps.
+    """
+    if tau <= 0.0:
+        return 0.0, 0.0
+    if ramp <= 0.0:
+        return (speed * tau, speed) if tau < dec else (speed * dec, 0.0)
+    if tau < ramp:
+        x = tau / ramp
+        return speed * ramp * x * x * x * (1.0 - 0.5 * x), speed * x * x * (3.0 - 2.0 * x)
+    d = 0.5 * speed * ramp
+    if tau < dec:
+        return d + speed * (tau - ramp), speed
+    d += speed * (dec - ramp)
+    x = (tau - dec) / ramp
+    if x >= 1.0:
+        return d + 0.5 * speed * ramp, 0.0
+    # x − ∫₀ˣ(3u²−2u³)du
+    return (d + speed * ramp * (x - x * x * x * (1.0 - 0.5 * x)),
+            speed * (1.0 - x * x * (3.0 - 2.0 * x)))
+
+
+def _plan_move(distance: float, speed: float, ramp: float) -> tuple[float, float, float]:
+    """(ramp, peak speed, deceleration start) of a smooth move of ``distance`` ≥ 0 m at
+    cruise ``speed`` > 0 that ends at rest; its duration is dec + ramp. A move shorter than
+    speed·ramp peaks at a lower speed with the same peak acceleration."""
+    if distance <= 0.0:
+        return 0.0, 0.0, 0.0
+    if ramp <= 0.0:
+        return 0.0, speed, distance / speed
+    if distance >= speed * ramp:
+        return ramp, speed, distance / speed
+    r = math.sqrt(distance * ramp / speed)
+    return r, distance / r, r
 
 
 class ScriptedOperator(LeafSystem):
@@ -262,10 +319,14 @@ class ScriptedOperator(LeafSystem):
     - touchdown: descend along −n at ``touchdown_speed`` to z = touchdown_z (force mode) or
       z = −depth (position mode), in position mode; in force mode then switch the normal to
       force mode and ramp the set point from 0 over ``force_ramp_time``.
-    - cutting: s = s_anchor + cutting_speed·(t − t_anchor), v = u·cutting_speed (+ n·dz/dt
-      of the depth drift in position mode), until a pause or ``stop_at``.
-    - paused / stopped / resuming / done: hold (v = 0).
-    - backing_off: s decreases at ``backoff_speed`` for ``backoff`` metres, v = −u·speed.
+    - cutting: from rest at the anchor to the next s-pause or ``stop_at``, at
+      ``cutting_speed`` with smooth speed ramps (``speed_ramp_time``) at both ends:
+      v = u·ṡ (+ n·dz/dt of the depth drift in position mode), ṡ the derivative of s. The
+      ramps cost no distance: the blade arrives where, and one ramp time later than, a
+      constant-speed cut would. A time pause or a reaction ends it early; the hold that
+      follows first decelerates to rest at the plan's rate.
+    - paused / stopped / resuming / done: hold (v = 0) once at rest.
+    - backing_off: s decreases by ``backoff`` metres at ``backoff_speed`` (with the ramps).
 
     Reaction: a rising edge of TLM_ABORT (if ``react_to_abort``) or a change of TLM_TRUTH to
     a non-zero kind (if ``react_to_video``), seen at a tick while cutting or paused,
@@ -401,12 +462,18 @@ class ScriptedOperator(LeafSystem):
             wgt, dwgt = 1.0, 0.0
         return -self._plan.depth_variation * (dwgt * g + wgt * dg)
 
+    def _sv_at(self, st: OperatorState, t: float) -> tuple[float, float]:
+        """Seam coordinate (m) and speed along the seam (m/s) commanded at time t."""
+        if st.mv_speed == 0.0:
+            return st.s0, 0.0
+        tau0 = st.mv_tau
+        d, v = _move(tau0 + (t - st.t0), st.mv_ramp, st.mv_speed, st.mv_dec)
+        if tau0 > 0.0:
+            d -= _move(tau0, st.mv_ramp, st.mv_speed, st.mv_dec)[0]
+        return st.s0 + d, v
+
     def _s_at(self, st: OperatorState, t: float) -> float:
-        if st.phase == PHASE_CUTTING:
-            return st.s0 + self._plan.cutting_speed * (t - st.t0)
-        if st.phase == PHASE_BACKING_OFF:
-            return st.s0 - self._plan.backoff_speed * (t - st.t0)
-        return st.s0
+        return self._sv_at(st, t)[0]
 
     def _z_at(self, st: OperatorState, t: float) -> float:
         if st.phase == PHASE_CUTTING:
@@ -416,16 +483,50 @@ class ScriptedOperator(LeafSystem):
     def _tau_at(self, st: OperatorState, t: float) -> float:
         return st.tau0 + (t - st.t0) if st.phase == PHASE_CUTTING else st.tau0
 
-    def _cutting_events(self, st: OperatorState) -> tuple[float, str]:
-        """Earliest end of a cutting phase: (time, "s_pause" | "t_pause" | "done")."""
-        v = self._plan.cutting_speed
-        t_end, what = st.t0 + (self._end_s - st.s0) / v, "done"
+    def _rest_time(self, st: OperatorState) -> float:
+        """When the move under way at the anchor comes to rest (s); t0 if none."""
+        if st.mv_speed == 0.0:
+            return st.t0
+        return st.t0 + st.mv_dec + st.mv_ramp - st.mv_tau
+
+    def _rest_s(self, st: OperatorState) -> float:
+        """Where the move under way at the anchor comes to rest (m)."""
+        return self._s_at(st, self._rest_time(st))
+
+    def _start_move(self, distance: float, speed: float) -> dict:
+        """OperatorState fields of a smooth move from rest (speed signed, m/s)."""
+        ramp, peak, dec = _plan_move(distance, abs(speed), self._plan.speed_ramp_time)
+        return dict(mv_ramp=ramp, mv_speed=math.copysign(peak, speed) if peak else 0.0,
+                    mv_dec=dec, mv_tau=0.0)
+
+    def _hold_from(self, st: OperatorState, t: float) -> dict:
+        """OperatorState fields (s0 and the move) of a hold phase entered at t: the move
+        under way decelerates to rest as fast as the plan's ramps allow, without ever
+        overshooting a planned stop."""
+        s, v = self._sv_at(st, t)
+        if v == 0.0:
+            return dict(s0=s, mv_ramp=0.0, mv_speed=0.0, mv_dec=_INF, mv_tau=0.0)
+        tau = st.mv_tau + (t - st.t0)
+        ramp, speed, dec = st.mv_ramp, st.mv_speed, st.mv_dec
+        if tau < ramp and tau < dec:
+            # Still accelerating: decelerate from the speed reached, at the plan's rate.
+            r = ramp * abs(v / speed)
+            return dict(s0=s, mv_ramp=r, mv_speed=v, mv_dec=r, mv_tau=r)
+        # Cruising or already decelerating to a planned stop: decelerate from now (or go on).
+        return dict(s0=s, mv_ramp=ramp, mv_speed=speed, mv_dec=min(dec, tau), mv_tau=tau)
+
+    def _cutting_target(self, st: OperatorState) -> tuple[float, str]:
+        """Where the cutting phase in `st` plans to stop: (s, "s_pause" | "done")."""
         if st.next_pause_s < len(self._s_pauses):
             s_at = self._s_pauses[st.next_pause_s].at
             if s_at < self._end_s + _EPS:
-                t_p = st.t0 + (s_at - st.s0) / v
-                if t_p <= t_end:
-                    t_end, what = t_p, "s_pause"
+                return s_at, "s_pause"
+        return self._end_s, "done"
+
+    def _cutting_events(self, st: OperatorState) -> tuple[float, str]:
+        """Earliest end of a cutting phase: (time, "s_pause" | "t_pause" | "done")."""
+        t_end = self._rest_time(st)
+        what = self._cutting_target(st)[1]
         if st.next_pause_t < len(self._t_pauses):
             t_p = self._t_pauses[st.next_pause_t].at
             if t_p <= t_end:
@@ -440,14 +541,16 @@ class ScriptedOperator(LeafSystem):
             return st.t0 + self._t_touchdown
         if p == PHASE_CUTTING:
             return self._cutting_events(st)[0]
+        # A hold entered while moving lasts at least until the blade is at rest.
+        t_rest = self._rest_time(st)
         if p == PHASE_PAUSED:
-            return st.pause_end
+            return max(st.pause_end, t_rest)
         if p == PHASE_STOPPED:
-            return st.t0 + plan.stop_time
+            return max(st.t0 + plan.stop_time, t_rest)
         if p == PHASE_BACKING_OFF:
-            return st.t0 + plan.backoff / plan.backoff_speed
+            return t_rest
         if p == PHASE_RESUMING:
-            return st.t0 + plan.wait + (plan.resume_hold if st.resumed else 0.0)
+            return max(st.t0 + plan.wait + (plan.resume_hold if st.resumed else 0.0), t_rest)
         return _INF
 
     def _start_cutting(self, st: OperatorState, t: float, s: float) -> OperatorState:
@@ -460,9 +563,14 @@ class ScriptedOperator(LeafSystem):
         while j < len(self._t_pauses) and self._t_pauses[j].at < t - _EPS:
             j += 1
         phase = PHASE_DONE if s >= self._end_s - _EPS else PHASE_CUTTING
-        return dataclasses.replace(
-            st, phase=phase, t0=t, s0=s, z0=self._z_cut(st.tau0), next_pause_s=i, next_pause_t=j
+        st = dataclasses.replace(
+            st, phase=phase, t0=t, s0=s, z0=self._z_cut(st.tau0), next_pause_s=i, next_pause_t=j,
+            mv_ramp=0.0, mv_speed=0.0, mv_dec=_INF, mv_tau=0.0,
         )
+        if phase == PHASE_CUTTING:
+            target = self._cutting_target(st)[0]
+            st = dataclasses.replace(st, **self._start_move(target - s, self._plan.cutting_speed))
+        return st
 
     def _transition(self, st: OperatorState, t: float, tlm: list[float]) -> OperatorState:
         """The phase that follows ``st`` at its end time ``t``."""
@@ -473,9 +581,10 @@ class ScriptedOperator(LeafSystem):
             return self._start_cutting(rep(st, tau0=0.0), t, plan.s_start)
         if p == PHASE_CUTTING:
             _, what = self._cutting_events(st)
-            s, z, tau = self._s_at(st, t), self._z_at(st, t), self._tau_at(st, t)
+            z, tau = self._z_at(st, t), self._tau_at(st, t)
             if what == "done":
-                return rep(st, phase=PHASE_DONE, t0=t, s0=self._end_s, z0=z, tau0=tau)
+                return rep(st, phase=PHASE_DONE, t0=t, s0=self._end_s, z0=z, tau0=tau,
+                           mv_ramp=0.0, mv_speed=0.0, mv_dec=_INF, mv_tau=0.0)
             if what == "s_pause":
                 pause = self._s_pauses[st.next_pause_s]
                 return rep(
@@ -487,34 +596,39 @@ class ScriptedOperator(LeafSystem):
                     tau0=tau,
                     pause_end=t + pause.duration,
                     next_pause_s=st.next_pause_s + 1,
+                    mv_ramp=0.0, mv_speed=0.0, mv_dec=_INF, mv_tau=0.0,
                 )
             pause = self._t_pauses[st.next_pause_t]
             return rep(
                 st,
                 phase=PHASE_PAUSED,
                 t0=t,
-                s0=s,
                 z0=z,
                 tau0=tau,
                 pause_end=t + pause.duration,
                 next_pause_t=st.next_pause_t + 1,
+                **self._hold_from(st, t),
             )
         if p == PHASE_PAUSED:
-            return self._start_cutting(st, t, st.s0)
+            return self._start_cutting(st, t, self._rest_s(st))
         if p == PHASE_STOPPED:
+            s = self._rest_s(st)
             if plan.backoff > 0.0:
-                return rep(st, phase=PHASE_BACKING_OFF, t0=t)
-            return rep(st, phase=PHASE_RESUMING, t0=t, resumed=False)
+                return rep(st, phase=PHASE_BACKING_OFF, t0=t, s0=s,
+                           **self._start_move(plan.backoff, -plan.backoff_speed))
+            return rep(st, phase=PHASE_RESUMING, t0=t, resumed=False, **self._hold_from(st, t))
         if p == PHASE_BACKING_OFF:
-            return rep(st, phase=PHASE_RESUMING, t0=t, s0=st.s0 - plan.backoff, resumed=False)
+            return rep(st, phase=PHASE_RESUMING, t0=t, s0=st.s0 - plan.backoff, resumed=False,
+                       mv_ramp=0.0, mv_speed=0.0, mv_dec=_INF, mv_tau=0.0)
         if p == PHASE_RESUMING:
             if not st.resumed:
-                s = st.s0
+                s = self._rest_s(st)
                 if tlm[TLM_ABORT] > 0.5:
                     # The robot's gate is holding it: continue from where it really is.
                     p_tlm = tlm[TLM_P]
                     s = self._seam.coords((p_tlm[0], p_tlm[1], p_tlm[2]))[0]
-                return rep(st, s0=s, resume=st.resume + 1, resumed=True)
+                return rep(st, s0=s, resume=st.resume + 1, resumed=True,
+                           mv_ramp=0.0, mv_speed=0.0, mv_dec=_INF, mv_tau=0.0)
             return self._start_cutting(rep(st, resumed=False), t, st.s0)
         return st
 
@@ -533,12 +647,12 @@ class ScriptedOperator(LeafSystem):
                     st,
                     phase=PHASE_STOPPED,
                     t0=t_react,
-                    s0=self._s_at(st, t_react),
                     z0=self._z_at(st, t_react),
                     tau0=self._tau_at(st, t_react),
                     react_due=_INF,
                     t_reacted=t_react,
                     reactions=st.reactions + 1,
+                    **self._hold_from(st, t_react),
                 )
             else:
                 st = self._transition(st, t_end, tlm)
@@ -586,14 +700,15 @@ class ScriptedOperator(LeafSystem):
                     mode, f = NORMAL_MODE_POSITION, 0.0
         elif p == PHASE_CUTTING:
             tau = st.tau0 + (t - st.t0)
-            pos = seam.point(st.s0 + plan.cutting_speed * (t - st.t0), 0.0, self._z_cut(tau))
-            v = seam.to_world((plan.cutting_speed, 0.0, self._dz_cut(tau)))
-        elif p == PHASE_BACKING_OFF:
-            pos = seam.point(self._s_at(st, t), 0.0, st.z0)
-            u = seam.u_W
-            v = (-plan.backoff_speed * u[0], -plan.backoff_speed * u[1], -plan.backoff_speed * u[2])
-        else:  # paused, stopped, resuming, done: hold
-            pos = seam.point(st.s0, 0.0, st.z0)
+            s, sd = self._sv_at(st, t)
+            pos = seam.point(s, 0.0, self._z_cut(tau))
+            v = seam.to_world((sd, 0.0, self._dz_cut(tau)))
+        else:  # backing off; paused, stopped, resuming, done: hold (after coming to rest)
+            s, sd = self._sv_at(st, t)
+            pos = seam.point(s, 0.0, st.z0)
+            if sd != 0.0:
+                u = seam.u_W
+                v = (sd * u[0], sd * u[1], sd * u[2])
         out = [0.0] * CMD_SIZE
         out[CMD_P] = pos
         out[CMD_V] = v

@@ -89,6 +89,7 @@ def test_force_mode_profile_matches_the_plan() -> None:
         force_set_point=3.0,
         p_W_start=tuple(np.array(SEAM.point(0.01, 0.0, 0.02)) + [0.012, 0.0, 0.016]),
         pauses=[Pause(0.03, 1.0), (6.0, 0.5, "time")],
+        speed_ramp_time=0.0,  # speed steps: the timeline below is worked out for steps
     )
     op = ScriptedOperator(plan)
     np.testing.assert_allclose(op.initial_command()[CMD_P], plan.p_W_start)
@@ -172,6 +173,7 @@ def _reaction_plan(**kw) -> CutPlan:
         backoff_speed=0.004,
         wait=1.0,
         resume_hold=0.5,
+        speed_ramp_time=0.0,  # speed steps (test_smooth_* cover the ramps)
     )
     base.update(kw)
     return CutPlan(**base)
@@ -363,3 +365,97 @@ def test_plan_validation() -> None:
 
     assert CutPlan(seam=SEAM, pauses=[_ScenarioPause()]).pauses == (Pause(0.07, 1.5, "s"),)
     assert plan.end_s == pytest.approx(SEAM.length)
+
+
+def _speed(log: dict) -> np.ndarray:
+    """Commanded speed along the seam (m/s) at each tick."""
+    return log["cmd"][:, CMD_V] @ np.array(SEAM.u_W)
+
+
+def test_smooth_speed_ramps_start_and_stop_every_move() -> None:
+    """Every cut start (after the touch-down, after a pause) accelerates from rest over
+    speed_ramp_time and every planned stop decelerates to rest at the stop point: the speed
+    never steps. Before the fix it stepped 0 → 5 mm/s, and the controller's velocity
+    feed-forward turned the step into a force step on the blade held by static friction:
+    the blade jumped to 1.45 mm/s with F_t ≈ 0.5 N, a false SLIDING."""
+    v, ramp = 0.005, 0.5
+    plan = CutPlan(seam=SEAM, s_start=0.01, stop_at=0.05, approach_height=0.01,
+                   touchdown_speed=0.01, force_ramp_time=0.5, cutting_speed=v,
+                   pauses=[Pause(0.03, 1.0)], speed_ramp_time=ramp)
+    log = _run(ScriptedOperator(plan), 14.0)
+    t, phase, cmd = log["t"], log["phase"], log["cmd"]
+    sd = _speed(log)
+    s = np.array([_s(c) for c in cmd])
+    # Speed continuous: per 10 ms tick it changes by at most the peak acceleration 1.5 v/T.
+    assert np.abs(np.diff(sd)).max() <= 1.5 * v / ramp * T + 1e-9
+    assert sd.max() == pytest.approx(v) and sd.min() >= 0.0
+    # The velocity feed-forward is the derivative of the commanded position.
+    np.testing.assert_allclose(sd[1:-1], np.gradient(s, T)[1:-1], atol=2e-5)
+    t_cut = 1.0 + 0.5  # descent 1 s, force ramp 0.5 s
+    k0 = int(np.argmax(phase == PHASE_CUTTING))
+    assert t[k0] == pytest.approx(t_cut, abs=1e-9) and sd[k0] == 0.0
+    # Half a ramp in: half speed, an eighth of v·T covered (∫ smoothstep to x = 1/2).
+    i = int(np.argmin(np.abs(t - (t_cut + 0.5 * ramp))))
+    assert sd[i] == pytest.approx(0.5 * v)
+    assert s[i] - 0.01 == pytest.approx(v * ramp * (0.125 - 0.5 * 0.0625), abs=1e-12)
+    # Arrives at the pause point at rest, when a constant-speed cut would plus one ramp.
+    t_pause = t_cut + (0.03 - 0.01) / v + ramp
+    paused = phase == PHASE_PAUSED
+    assert t[np.argmax(paused)] == pytest.approx(t_pause, abs=1e-9)
+    assert np.all(sd[paused] == 0.0)
+    np.testing.assert_allclose(s[paused], 0.03, atol=1e-12)
+    # And at the stop point: done, at rest, exactly there.
+    assert phase[-1] == PHASE_DONE and sd[-1] == 0.0 and s[-1] == pytest.approx(0.05, abs=1e-12)
+    assert t[np.argmax(phase == PHASE_DONE)] == pytest.approx(t_pause + 1.0 + 0.02 / v + ramp,
+                                                              abs=1e-9)
+
+
+def test_smooth_short_move_peaks_lower() -> None:
+    """A move shorter than v·T (here 1 mm at 5 mm/s, T = 0.5 s) keeps the ramp shape and the
+    peak acceleration, at a lower peak speed, and still ends at rest on the target."""
+    v, ramp, d = 0.005, 0.5, 0.001
+    plan = CutPlan(seam=SEAM, s_start=0.01, stop_at=0.01 + d, approach_height=0.01,
+                   touchdown_speed=0.01, force_ramp_time=0.0, cutting_speed=v,
+                   speed_ramp_time=ramp)
+    log = _run(ScriptedOperator(plan), 3.0)
+    sd, phase = _speed(log), log["phase"]
+    r = math.sqrt(d * ramp / v)
+    assert sd.max() == pytest.approx(d / r, rel=1e-3) and sd.max() < v
+    assert np.abs(np.diff(sd)).max() <= 1.5 * v / ramp * T + 1e-9
+    assert phase[-1] == PHASE_DONE and _s(log["cmd"][-1]) == pytest.approx(0.01 + d, abs=1e-12)
+    assert log["t"][np.argmax(phase == PHASE_DONE)] == pytest.approx(1.0 + 2 * r, abs=T)
+
+
+@pytest.mark.parametrize("ramp", [0.5, 0.2])
+def test_smooth_reaction_decelerates_back_off_and_resume_ramp(ramp: float) -> None:
+    """The operator's stop after a failure decelerates at the plan's rate (no speed step),
+    the back-off ramps both ways and covers exactly the back-off distance, and the cut
+    resumes from rest."""
+    t_show = 3.0
+    plan = _reaction_plan(speed_ramp_time=ramp)
+    log = _run(ScriptedOperator(plan), 12.0, _telemetry(t_show, abort=False, truth=1))
+    t, phase, cmd = log["t"], log["phase"], log["cmd"]
+    sd = _speed(log)
+    s = np.array([_s(c) for c in cmd])
+    a_max = 1.5 * max(plan.cutting_speed, plan.backoff_speed) / ramp
+    assert np.abs(np.diff(sd)).max() <= a_max * T + 1e-9
+    np.testing.assert_allclose(sd[1:-1], np.gradient(s, T)[1:-1], atol=2e-5)
+    stopped = phase == PHASE_STOPPED
+    k = int(np.argmax(stopped))
+    assert t[k] == pytest.approx(t_show + plan.reaction_time, abs=1e-9)
+    assert sd[k] > 0.9 * plan.cutting_speed  # still moving: decelerating, not stepped to 0
+    # Came to rest v·T/2 past the reaction point, within the stop time.
+    s_rest = s[k - 1] + sd[k - 1] * T + 0.5 * plan.cutting_speed * ramp
+    back = np.flatnonzero(phase == PHASE_BACKING_OFF)
+    assert s[back[0] - 1] == pytest.approx(s_rest, abs=2e-5)
+    assert abs(sd[back[0] - 1]) <= a_max * T  # at rest (to within a tick of the ramp)
+    assert sd[back].min() == pytest.approx(-plan.backoff_speed)
+    resuming = np.flatnonzero(phase == PHASE_RESUMING)
+    # Ramps cost no distance: at rest exactly where a stepped plan would have stopped
+    # (cutting from 1.5 s to the reaction at 4.0 s at 5 mm/s), then backed off exactly.
+    s_stop = plan.cutting_speed * (t_show + plan.reaction_time - 1.5)
+    assert s_rest == pytest.approx(s_stop, abs=1e-12)
+    assert s[resuming[0]] == pytest.approx(s_stop - plan.backoff, abs=1e-12)
+    assert np.all(sd[resuming] == 0.0)
+    cut = np.flatnonzero((phase == PHASE_CUTTING) & (t > t[resuming[0]]))
+    assert sd[cut[0]] == 0.0 and sd[cut[-1]] == pytest.approx(plan.cutting_speed)
