@@ -64,6 +64,14 @@ class HybridForceGains:
     kd_plane: float = 150.0  # N·s/m
     ki_plane: float = 15000.0  # N/(m·s); time constant kp/ki = 0.2 s
     i_plane_max: float = 15.0  # N, anti-windup clamp of each integral force
+    # While the command holds still in the plane (zero in-plane velocity: a pause, a stop,
+    # the motion gate's hold), the integral forces do not integrate; they never push harder
+    # than the environment measurably resists along their axis, and they fade out with this
+    # time constant (s). Holding still against friction needs no push, and a push wound up
+    # against the cutting resistance (or an anomaly's extra resistance) would drive the blade
+    # on when that resistance drops (a slip, the end of a bunching) or when it is released.
+    # The fade is slow so the pre-sliding spring of a stuck blade relaxes slowly (≪ 1 mm/s).
+    i_plane_hold_time: float = 0.5
     # Normal (z of S), position mode: PID on the depth.
     kp_normal: float = 3000.0  # N/m
     ki_normal: float = 15000.0  # N/(m·s)
@@ -267,12 +275,15 @@ class HybridForceController(LeafSystem):
         # Gains unpacked once into a tuple of floats: attribute look-ups on a dataclass cost
         # more than the arithmetic in the per-tick code.
         g = self._g
+        if not g.i_plane_hold_time > 0.0:
+            raise ValueError("gains.i_plane_hold_time must be > 0 s")
         self._gt = (
             g.kp_plane, g.kd_plane, g.ki_plane * self._dt, g.i_plane_max,
             g.kp_normal, g.ki_normal * self._dt, g.i_normal_max, g.kd_normal,
             g.kf_p, g.kf_i * self._dt, g.f_i_max, g.f_contact,
             0.5 * g.kp_rot, g.kd_rot, g.kd_joint, self._kp_posture, g.kd_posture,
         )
+        self._hold_keep = math.exp(-self._dt / g.i_plane_hold_time)  # fade per tick
         self._q_posture_list = self._q_posture.tolist()
 
         # Scratch plant Context, one per Context of this system (allocated with it, cloned
@@ -332,7 +343,8 @@ class HybridForceController(LeafSystem):
         plant = self._plant
         x = self._state_port.Eval(context)
         cmd = self._command_port.Eval(context).tolist()
-        f_m = float(self._force_port.Eval(context)[2])
+        f_T = self._force_port.Eval(context).tolist()
+        f_m = f_T[2]
         ctrl = context.get_discrete_state(self._ctrl_index).get_value().tolist()
 
         pctx = self._scratch.Eval(context)
@@ -365,9 +377,23 @@ class HybridForceController(LeafSystem):
         es_y = ex * w0 + ey * w1 + ez * w2
         es_z = ex * n0 + ey * n1 + ez * n2
 
-        # Seam plane: PID, integral clamped (anti-windup).
-        ix = _clamp(ctrl[_IX] + ki_p_dt * es_x, i_p_max)
-        iy = _clamp(ctrl[_IY] + ki_p_dt * es_y, i_p_max)
+        # Seam plane: PID, integral clamped (anti-windup). Holding still (no in-plane
+        # velocity command): no integration; each integral force is limited to the
+        # environment's measured resistance along its axis and fades (see i_plane_hold_time).
+        vcx = cmd[3] * u0 + cmd[4] * u1 + cmd[5] * u2
+        vcy = cmd[3] * w0 + cmd[4] * w1 + cmd[5] * w2
+        if vcx == 0.0 and vcy == 0.0:
+            # Force on the blade in W (f_T rotated by R_WT), then along the seam axes.
+            f0, f1, f2 = f_T
+            fw0 = R0[0] * f0 + R0[1] * f1 + R0[2] * f2
+            fw1 = R1[0] * f0 + R1[1] * f1 + R1[2] * f2
+            fw2 = R2[0] * f0 + R2[1] * f1 + R2[2] * f2
+            keep = self._hold_keep
+            ix = _toward_zero(ctrl[_IX] * keep, -(fw0 * u0 + fw1 * u1 + fw2 * u2))
+            iy = _toward_zero(ctrl[_IY] * keep, -(fw0 * w0 + fw1 * w1 + fw2 * w2))
+        else:
+            ix = _clamp(ctrl[_IX] + ki_p_dt * es_x, i_p_max)
+            iy = _clamp(ctrl[_IY] + ki_p_dt * es_y, i_p_max)
         fx = kp_p * es_x + kd_p * (evx * u0 + evy * u1 + evz * u2) + ix
         fy = kp_p * es_y + kd_p * (evx * w0 + evy * w1 + evz * w2) + iy
 
@@ -453,6 +479,16 @@ _ZERO3 = np.zeros(3)
 
 def _clamp(x: float, limit: float) -> float:
     return limit if x > limit else (-limit if x < -limit else x)
+
+
+def _toward_zero(i: float, resist: float) -> float:
+    """An integral push `i` limited to the resistance `resist` it works against: same sign
+    and no larger (0 if the environment does not resist it)."""
+    if i > 0.0:
+        return i if i < resist else (resist if resist > 0.0 else 0.0)
+    if i < 0.0:
+        return i if i > resist else (resist if resist < 0.0 else 0.0)
+    return 0.0
 
 
 def _only_instance(plant: MultibodyPlant) -> ModelInstanceIndex:

@@ -329,3 +329,53 @@ def test_excitation_varies_set_point_only_when_low_observability(arm):
     # Off by default: no such port.
     with pytest.raises(RuntimeError):
         make_controller(plant, h).get_low_observability_input_port()
+
+
+def _resistance_along_seam(plant, h, q, f_T, seam) -> float:
+    """−(force on the blade along +u): what the environment resists a push along the seam."""
+    c = plant.CreateDefaultContext()
+    plant.SetPositions(c, h.wam, q)
+    R_WT = h.blade_tip_frame.CalcPoseInWorld(c).rotation().matrix()
+    return -float(np.array(seam.u_W) @ R_WT @ np.asarray(f_T, float))
+
+
+def test_holding_still_the_plane_integral_never_outpushes_the_resistance_and_fades(arm):
+    """A hold (zero in-plane velocity command) after cutting: the integral force wound up
+    against the cutting resistance must not drive the blade on when that resistance drops
+    (a slip, the end of a bunching) — before the fix it kept pushing 6 N against 1.4 N and
+    the blade ran on for ~1 mm / 90 ms after the gate's stop; nor may it stay wound up."""
+    plant, h = arm
+    g = HybridForceGains()
+    ctrl = make_controller(plant, h, gains=g)
+    seam = h.seam("left")
+    p = _tip_position(plant, h, h.q0)
+    f_slip = (-1.4, 0.0, 3.0)  # on the blade, frame T: friction only, 1.4 N against +x
+    resist = _resistance_along_seam(plant, h, h.q0, f_slip, seam)
+    assert 1.0 < resist < 1.5
+
+    def wound_up(cmd, f_T):
+        ctx = _fixed_context(ctrl, plant, h, h.q0, cmd=cmd, f_T=f_T)
+        ctx.get_mutable_discrete_state(1).SetAtIndex(0, 6.0)  # ix: 6 N along +u
+        return ctx
+
+    # Moving command: a plain PID, the integral keeps integrating (here: zero error).
+    moving = wound_up(make_command(p, np.array(seam.u_W) * 0.005), f_slip)
+    _step(ctrl, moving)
+    assert moving.get_discrete_state(1).GetAtIndex(0) == pytest.approx(6.0, abs=1e-3)
+    # Hold: at once no more than the measured resistance, then it fades.
+    hold = wound_up(make_command(p), f_slip)
+    _step(ctrl, hold)
+    keep = np.exp(-1e-3 / g.i_plane_hold_time)
+    assert hold.get_discrete_state(1).GetAtIndex(0) == pytest.approx(resist, rel=1e-9)
+    # Against a larger resistance (a stuck blade holding the push): it only fades, slowly
+    # enough that the blade's pre-sliding spring relaxes at a fraction of a mm/s.
+    stuck = wound_up(make_command(p), (-8.0, 0.0, 3.0))
+    for _ in range(100):
+        _step(ctrl, stuck)
+    assert stuck.get_discrete_state(1).GetAtIndex(0) == pytest.approx(6.0 * keep ** 100)
+    # Nothing resisting (blade lifted off): no push at all.
+    free = wound_up(make_command(p), (0.0, 0.0, 0.0))
+    _step(ctrl, free)
+    assert free.get_discrete_state(1).GetAtIndex(0) == 0.0
+    with pytest.raises(ValueError):
+        make_controller(plant, h, gains=HybridForceGains(i_plane_hold_time=0.0))
