@@ -601,7 +601,7 @@ def run_trial(task: dict[str, Any]) -> dict[str, Any]:
     first = _first_anomaly(on.summary)
     rec["on_off"] = None
     if task.get("compare") and first is not None:
-        horizon = 2 * scenario.link.latency + scenario.operator.reaction_time + 2.0
+        horizon = scenario.onset_horizon
         off_duration = min(scenario.duration, first["onset"] + horizon + 0.5)
         off = run_cut(scenario.with_duration(off_duration), out / "monitor_off",
                       monitor_enabled=False, record=False)

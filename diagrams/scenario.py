@@ -117,6 +117,13 @@ class Scenario:
     monitor: dict[str, Any] = field(default_factory=dict)
     source: str = "<built-in>"  # the file it came from, for messages
 
+    @property
+    def onset_horizon(self) -> float:
+        """Time after an anomaly's onset (s) over which its travel and peak force are
+        measured: long enough for the ground's stop to arrive (2 × latency + reaction) and
+        the arm to settle (2 s)."""
+        return 2 * self.link.latency + self.operator.reaction_time + 2.0
+
     def with_duration(self, duration: float) -> Scenario:
         """A copy with another simulated duration (s)."""
         return replace(self, duration=float(duration))

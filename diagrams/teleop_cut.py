@@ -371,7 +371,7 @@ def make_teleop_cut(*, scenario: Scenario, monitor_enabled: bool = True, meshcat
 
     diagram = builder.Build()
     diagram.set_name("teleop_cut" + ("" if monitor_enabled else "_no_monitor"))
-    horizon = 2 * link.latency + scenario.operator.reaction_time + 2.0
+    horizon = scenario.onset_horizon
     systems = {name: builder_system for name, builder_system in (
         ("operator", operator), ("uplink", uplink), ("downlink", downlink), ("gate", gate),
         ("controller", controller), ("contact", contact), ("sensor", sensor),
