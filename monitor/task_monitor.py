@@ -37,17 +37,18 @@ Per sample, in this order (the readings of issue 2 where the paper is ambiguous)
 from __future__ import annotations
 
 import math
+import operator
 from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
 
 from monitor.conditions import Condition, Reason
-from monitor.estimators import kalman_update
 from monitor.params import MonitorParams
 
 _NAN = math.nan
 _INF = math.inf
+_NINF = -math.inf
 _NORMAL = Condition.NORMAL
 _BUNCHING = Condition.BUNCHING
 _TEARING = Condition.TEARING
@@ -95,8 +96,10 @@ class MonitorOutput(NamedTuple):
 
 
 OUTPUT_FIELDS: tuple[str, ...] = MonitorOutput._fields
-# tuple.__new__ skips the Python-level NamedTuple.__new__ (about 0.3 us per sample).
-_make_output = tuple.__new__
+# tuple.__new__(MonitorOutput, (...)) skips the Python-level NamedTuple.__new__ (about
+# 0.3 us per sample); it is still the dearest single operation of a step (~0.12 us more
+# than a plain tuple), but every alternative that keeps a MonitorOutput costs more.
+_new = tuple.__new__
 
 
 class TaskMonitor:
@@ -109,12 +112,16 @@ class TaskMonitor:
     cheap and gives an independent monitor, as needed when Drake clones a Context.
     """
 
+    # The state stays in slots, read into locals where step() uses it more than once: in
+    # CPython 3.11 a slot load or store is one specialized instruction (~4 ns). Packing the
+    # per-sample state into a list or tuple unpacked on entry was measured slower (the
+    # tuple/list allocations cost more than the attribute accesses they save).
     __slots__ = (
-        "_params", "_obst", "_tear", "_slide", "_obs_thr", "_motion", "_contact",
-        "_kalman", "_g11", "_g12", "_g22", "_q1", "_q2", "_r", "_pmax",
+        "_params", "_obst", "_ntear", "_nslide", "_obs_thr", "_nobs_thr", "_motion",
+        "_contact", "_kalman", "_g11", "_g12", "_g22", "_q1", "_q2", "_r", "_pmax",
         "_m", "_c", "_p11", "_p12", "_p22",
-        "_w", "_bt", "_bf", "_head", "_n", "_st", "_stt", "_sf", "_stf", "_t_ref", "_f_ref",
-        "_wraps", "_slope", "_t_last", "_abort",
+        "_w", "_nf", "_bt", "_bf", "_head", "_n", "_full", "_st", "_stt", "_sf", "_stf",
+        "_t_ref", "_f_ref", "_wraps", "_t_last", "_abort",
     )
 
     def __init__(self, params: MonitorParams | None = None) -> None:
@@ -126,10 +133,12 @@ class TaskMonitor:
         if not isinstance(p, MonitorParams):
             raise TypeError(f"params must be MonitorParams, not {type(p).__name__}")
         self._params = p
+        # Thresholds stored as step() compares with them (negated once here, exactly).
         self._obst = p.obstruction_threshold
-        self._tear = p.tearing_threshold
-        self._slide = p.sliding_threshold
+        self._ntear = -p.tearing_threshold
+        self._nslide = -p.sliding_threshold
         self._obs_thr = p.observability_threshold
+        self._nobs_thr = -p.observability_threshold
         self._motion = p.motion_threshold
         self._contact = p.contact_threshold
         self._kalman = p.estimator == "kalman"
@@ -202,12 +211,18 @@ class TaskMonitor:
     @property
     def slope(self) -> float:
         """Current observability slope a (N/s); NaN until the window is full."""
-        return self._slope
+        # Recomputed from the running sums (the very operations step() does, so the same
+        # bits) rather than stored by step() on every sample.
+        if not self._full:
+            return _NAN
+        n = self._nf
+        st, stt, sf, stf = self._st, self._stt, self._sf, self._stf
+        return (n * stf - st * sf) / (n * stt - st * st)
 
     @property
     def observable(self) -> bool:
         """Whether the window is full and |a| >= observability_threshold."""
-        return self._n == self._w and abs(self._slope) >= self._obs_thr
+        return self._full and abs(self.slope) >= self._obs_thr
 
     @property
     def last_time(self) -> float:
@@ -216,17 +231,21 @@ class TaskMonitor:
 
     def window_samples(self) -> tuple[list[float], list[float]]:
         """(times, F_n) of the samples in the observability window, oldest first."""
-        n, w, h = self._n, self._w, self._head
-        start = (h - n) % w
-        idx = [(start + i) % w for i in range(n)]
-        return [self._bt[i] for i in idx], [self._bf[i] for i in idx]
+        # The n samples end just before the head; a negative start means they wrap around
+        # the end of the ring (slices rather than an index list: this runs in every rebuild).
+        h = self._head
+        start = h - self._n
+        bt, bf = self._bt, self._bf
+        if start >= 0:
+            return bt[start:h], bf[start:h]
+        return bt[start:] + bt[:h], bf[start:] + bf[:h]
 
     # --- copying ------------------------------------------------------------------------
     def copy(self) -> TaskMonitor:
         """An independent copy (params are immutable and shared; buffers are copied)."""
         new = object.__new__(TaskMonitor)
-        for name in TaskMonitor.__slots__:
-            object.__setattr__(new, name, getattr(self, name))
+        for name, value in zip(_SLOTS, _get_slots(self), strict=True):  # ~3 us
+            setattr(new, name, value)
         new._bt = self._bt[:]
         new._bf = self._bf[:]
         return new
@@ -242,14 +261,15 @@ class TaskMonitor:
     # --- observability window -----------------------------------------------------------
     def _clear_window(self, w: int) -> None:
         self._w = w
+        self._nf = float(w)  # float * float is cheaper than int * float (same value)
         self._bt = [0.0] * w
         self._bf = [0.0] * w
         self._head = 0
         self._n = 0
+        self._full = False
         self._st = self._stt = self._sf = self._stf = 0.0
         self._t_ref = self._f_ref = 0.0
         self._wraps = 0
-        self._slope = _NAN
 
     def _rebuild_sums(self) -> None:
         """Recompute the running sums from the buffer, relative to its oldest sample.
@@ -262,7 +282,6 @@ class TaskMonitor:
         self._wraps = 0
         if not t:
             self._st = self._stt = self._sf = self._stf = 0.0
-            self._slope = _NAN
             return
         tr = self._t_ref = t[0]
         fr = self._f_ref = f[0]
@@ -275,8 +294,6 @@ class TaskMonitor:
             sf += y
             stf += x * y
         self._st, self._stt, self._sf, self._stf = st, stt, sf, stf
-        n = len(t)
-        self._slope = (n * stf - st * sf) / (n * stt - st * st) if n == self._w else _NAN
 
     def _push(self, t: float, f: float) -> None:
         """Add one sample to the window (the slow, readable twin of the code in step())."""
@@ -294,6 +311,7 @@ class TaskMonitor:
                 self._t_ref = t
                 self._f_ref = f
             self._n += 1
+            self._full = self._n == w
         self._bt[h] = t
         self._bf[h] = f
         self._head = h + 1 if h + 1 < w else 0
@@ -320,57 +338,43 @@ class TaskMonitor:
         Returns:
             The :class:`MonitorOutput` of this sample.
         """
-        # x - x == 0.0 is False exactly for NaN and +-inf, and cheaper than 4 isfinite calls.
-        if (t - t != 0.0 or f_t - f_t != 0.0 or f_n - f_n != 0.0 or speed - speed != 0.0
-                or t <= self._t_last):
+        # 0. Bad samples. "t_last < t" is False for NaN and for a time that does not
+        # increase; the sum of the four inputs times 0.0 is 0.0 exactly when all of them are
+        # finite (inf * 0 and NaN * 0 are NaN) - one test instead of four, ~20 ns less. A
+        # sum of huge finite values can overflow, so a failed test is checked one by one.
+        if not (self._t_last < t and (t + f_t + f_n + speed) * 0.0 == 0.0) and not (
+                self._t_last < t < _INF and _NINF < f_t < _INF and _NINF < f_n < _INF
+                and _NINF < speed < _INF):
             return self._fault(f_t, f_n)
         self._t_last = t
 
-        # 1. Observability window (inlined _push; see there).
-        w = self._w
+        # 1. Observability window (inlined _push; see there for the readable version).
         h = self._head
         bt = self._bt
         bf = self._bf
         tr = self._t_ref
         fr = self._f_ref
-        n = self._n
-        if n == w:
-            x = bt[h] - tr
-            y = bf[h] - fr
-            st = self._st - x
-            stt = self._stt - x * x
-            sf = self._sf - y
-            stf = self._stf - x * y
-        else:
-            if n == 0:  # first sample after a clear: it is the reference
-                self._t_ref = tr = t
-                self._f_ref = fr = f_n
-            n += 1
-            self._n = n
-            st, stt, sf, stf = self._st, self._stt, self._sf, self._stf
-        bt[h] = t
-        bf[h] = f_n
         x = t - tr
         y = f_n - fr
-        self._st = st = st + x
-        self._stt = stt = stt + x * x
-        self._sf = sf = sf + y
-        self._stf = stf = stf + x * y
-        h += 1
-        if h < w:
-            self._head = h
-            rebuild = False
-        else:  # the head wraps once per window: count wraps, not pushes (cheaper)
-            self._head = 0
-            self._wraps += 1
-            rebuild = self._wraps >= _REBUILD_EVERY
-        if rebuild:
-            self._rebuild_sums()
-            slope = self._slope
-        elif n == w:
-            slope = self._slope = (n * stf - st * sf) / (n * stt - st * st)
+        if self._full:  # the common case: remove the oldest sample, add this one
+            xo = bt[h] - tr
+            yo = bf[h] - fr
+            # Same operation order as _push: (sum - old) + new.
+            self._st = st = self._st - xo + x
+            self._stt = stt = self._stt - xo * xo + x * x
+            self._sf = sf = self._sf - yo + y
+            self._stf = stf = self._stf - xo * yo + x * y
+            bt[h] = t
+            bf[h] = f_n
+            h += 1
+            if h < self._w:
+                self._head = h
+                n = self._nf
+                slope = (n * stf - st * sf) / (n * stt - st * st)
+            else:
+                slope = self._wrap()
         else:
-            slope = _NAN
+            slope = self._fill(t, f_n)
 
         # 2. Prediction from the last valid estimate.
         fa = f_n if f_n >= 0.0 else -f_n
@@ -381,39 +385,65 @@ class TaskMonitor:
 
         # 3. Throttling before detection: not moving, not in contact.
         if speed < self._motion:
-            return _make_output(MonitorOutput, (_NORMAL, f_hat, r, m, c, slope, False,
-                                                _NOT_MOVING, self._abort))
+            return _new(MonitorOutput, (_NORMAL, f_hat, r, m, c, slope, False, _NOT_MOVING,
+                                        self._abort))
         if not (fa >= self._contact if in_contact is None else in_contact):
-            return _make_output(MonitorOutput, (_NORMAL, f_hat, r, m, c, slope, False,
-                                                _NO_CONTACT, self._abort))
+            return _new(MonitorOutput, (_NORMAL, f_hat, r, m, c, slope, False, _NO_CONTACT,
+                                        self._abort))
 
-        # 4. Table I.
+        # 4. Table I. TEARING needs F_n < 0 and SLIDING F_n > 0, so testing the sign first
+        # gives the same result as the table's order with one comparison less.
         if r > self._obst:
-            cond = _BUNCHING
-        elif f_n < 0.0 and r < -self._tear:
-            cond = _TEARING
-        elif f_n > 0.0 and r < -self._slide:
-            cond = _SLIDING
-        else:
-            cond = _NORMAL
-        if cond is not _NORMAL:
-            self._abort = True
-            return _make_output(MonitorOutput, (cond, f_hat, r, m, c, slope, False, _ANOMALY,
-                                                True))
+            return self._anomaly(_BUNCHING, f_hat, r, m, c, slope)
+        if f_n > 0.0:
+            if r < self._nslide:
+                return self._anomaly(_SLIDING, f_hat, r, m, c, slope)
+        elif f_n < 0.0 and r < self._ntear:
+            return self._anomaly(_TEARING, f_hat, r, m, c, slope)
 
         # 5. Update when observable; reject negative estimates whole.
-        if not (slope >= self._obs_thr or slope <= -self._obs_thr):  # NaN: not full yet
-            return _make_output(MonitorOutput, (_NORMAL, f_hat, r, m, c, slope, False,
-                                                _LOW_OBS, self._abort))
+        if not (slope >= self._obs_thr or slope <= self._nobs_thr):  # NaN: not full yet
+            return _new(MonitorOutput, (_NORMAL, f_hat, r, m, c, slope, False, _LOW_OBS,
+                                        self._abort))
+        p11 = self._p11
+        p12 = self._p12
+        p22 = self._p22
         if self._kalman:
-            m2, c2, p11, p12, p22 = kalman_update(m, c, self._p11, self._p12, self._p22, fa, r,
-                                                  self._q1, self._q2, self._r, self._pmax)
+            # estimators.kalman_update inlined, same operations in the same order (the call
+            # with 11 arguments costs ~0.1 us). tests/test_monitor_batch.py checks the bits
+            # against batch._kalman, which follows kalman_update's order.
+            q = self._q1
+            if p11 + q <= self._pmax:
+                p11 += q
+            elif p11 < self._pmax:
+                p11 = self._pmax
+            q = self._q2
+            if p22 + q <= self._pmax:
+                p22 += q
+            elif p22 < self._pmax:
+                p22 = self._pmax
+            kr = self._r
+            ph1 = p11 * fa + p12
+            ph2 = p12 * fa + p22
+            s = fa * ph1 + ph2 + kr
+            k1 = ph1 / s
+            k2 = ph2 / s
+            a11 = 1.0 - k1 * fa
+            a12 = -k1
+            a21 = -k2 * fa
+            a22 = 1.0 - k2
+            b11 = a11 * p11 + a12 * p12
+            b12 = a11 * p12 + a12 * p22
+            b21 = a21 * p11 + a22 * p12
+            b22 = a21 * p12 + a22 * p22
+            m2 = m + k1 * r
+            c2 = c + k2 * r
+            p11 = b11 * a11 + b12 * a12 + kr * k1 * k1
+            p12 = b11 * a21 + b12 * a22 + kr * k1 * k2
+            p22 = b21 * a21 + b22 * a22 + kr * k2 * k2
         else:
             # estimators.paper_update inlined (saves a 10-argument call, ~0.15 us); the
             # tests check both give bit-identical results.
-            p11 = self._p11
-            p12 = self._p12
-            p22 = self._p22
             ph1 = p11 * fa + p12
             ph2 = p12 * fa + p22
             s = fa * ph1 + ph2 + 1.0
@@ -424,17 +454,39 @@ class TaskMonitor:
             p11 = (p11 - k1 * ph1) * self._g11
             p12 = (p12 - k1 * ph2) * self._g12
             p22 = (p22 - k2 * ph2) * self._g22
-        # ">= 0.0" is False for NaN; "- == 0" rejects inf (P overflow in a wound-up RLS).
-        if not (m2 >= 0.0 and c2 >= 0.0 and m2 - m2 == 0.0 and c2 - c2 == 0.0):
-            return _make_output(MonitorOutput, (_NORMAL, f_hat, r, m, c, slope, False,
-                                                _NEGATIVE, self._abort))
-        self._m = m2
-        self._c = c2
-        self._p11 = p11
-        self._p12 = p12
-        self._p22 = p22
-        return _make_output(MonitorOutput, (_NORMAL, f_hat, r, m2, c2, slope, True, _UPDATED,
-                                            self._abort))
+        # ">= 0.0" is False for NaN (and -inf), "< inf" rejects +inf (P overflow in a
+        # wound-up RLS).
+        if m2 >= 0.0 and c2 >= 0.0 and m2 < _INF and c2 < _INF:
+            self._m = m2
+            self._c = c2
+            self._p11 = p11
+            self._p12 = p12
+            self._p22 = p22
+            return _new(MonitorOutput, (_NORMAL, f_hat, r, m2, c2, slope, True, _UPDATED,
+                                        self._abort))
+        return _new(MonitorOutput, (_NORMAL, f_hat, r, m, c, slope, False, _NEGATIVE,
+                                    self._abort))
+
+    def _wrap(self) -> float:
+        """The head wrapped (once per window of pushes): count it, rebuild now and then."""
+        self._head = 0
+        self._wraps += 1
+        if self._wraps >= _REBUILD_EVERY:
+            self._rebuild_sums()
+        return self.slope
+
+    def _fill(self, t: float, f: float) -> float:
+        """Push a sample while the window is not yet full; the slope (NaN until full)."""
+        self._push(t, f)
+        if self._head == 0:
+            return self._wrap()
+        return self.slope
+
+    def _anomaly(self, cond: Condition, f_hat: float, r: float, m: float, c: float,
+                 slope: float) -> MonitorOutput:
+        """A Table I anomaly: latch abort, no update."""
+        self._abort = True
+        return _new(MonitorOutput, (cond, f_hat, r, m, c, slope, False, _ANOMALY, True))
 
     def _fault(self, f_t: float, f_n: float) -> MonitorOutput:
         """A bad sample: FAULT, abort latched, nothing else changes."""
@@ -447,8 +499,13 @@ class TaskMonitor:
             r = f_t - f_hat
         except TypeError:
             r = _NAN
-        return _make_output(MonitorOutput, (_FAULT, f_hat, r, self._m, self._c, self._slope,
-                                            False, _FAULT_REASON, True))
+        return _new(MonitorOutput, (_FAULT, f_hat, r, self._m, self._c, self.slope, False,
+                                    _FAULT_REASON, True))
+
+
+_SLOTS = TaskMonitor.__slots__
+# All slot values in one C-level call: copy() in half the time of a getattr loop.
+_get_slots = operator.attrgetter(*_SLOTS)
 
 
 class MonitorRun(NamedTuple):
