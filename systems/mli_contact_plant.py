@@ -45,8 +45,11 @@ ramp over `ramp` seconds if gradual) and active on [onset, onset + duration):
   default 4 N).
 * hard_obstruction — a wire or an edge across the seam: a one-sided barrier at s_b (at_s if
   triggered by progress, else `obstruction_gap` ahead of the blade at onset), active while the
-  blade is below `obstruction_height`: f_x −= max(0, k_b·(s − s_b) + d_b·ṡ) when s > s_b;
-  magnitude = k_b in N/m (default 5e4, at most 1e5 for stability at 1 ms), scaled by e.
+  blade is below `obstruction_height`, resisting k_b·(s − s_b) when s > s_b. In contact it
+  adds that to the bristle's forward limit L⁺ (without static excess), so the bristle alone
+  is the spring of a blade held against it; out of contact it is a spring-damper,
+  f_x −= max(0, k_b·(s − s_b) + d_b·ṡ). magnitude = k_b in N/m (default 5e4, at most 1e5
+  for stability at 1 ms), scaled by e.
 * tearing — the tape tears instead of being cut: F_c ×= (1 − e), no cut progress, and the
   tape's pull-back (tension strategy) ×= (1 − e·magnitude); magnitude = fraction of tape
   tension lost (0–1, default 0.7).
@@ -650,21 +653,31 @@ class MliContactPlant(LeafSystem):
             # Elasto-plastic bristle with a stick/slip flag: sticking, it holds up to the
             # static limit (static_ratio × kinetic); when it saturates it breaks away and
             # the limit drops to the kinetic one; it sticks again once unsaturated and slow.
+            # A hard obstruction in contact resists like a steep extra forward limit that grows
+            # with the penetration (not friction: no static excess), so a blade pressed
+            # against it is held by the bristle alone: a barrier spring in parallel with the
+            # stuck bristle (1.5e5 N/m) chattered at ±5 mm/s on the 0.3 kg seam at 1 ms.
+            bar = 0.0
+            if k_bar > 0.0 and s > s_bar and z < m.obstruction_height:
+                bar = k_bar * (s - s_bar)
             sliding = internal[_I_SLIDING] > 0.5
-            scale = 1.0 if sliding else m.static_ratio
-            lim_p = scale * fwd
+            # Pressed into the wire the blade is held by the wire, not stuck on the tape: no
+            # static excess there (its drop at each breakaway would make the blade jump
+            # deeper into the wire in stick-slip steps as the push grows).
+            scale = 1.0 if sliding or bar > 0.0 else m.static_ratio
+            lim_p = scale * fwd + bar
             lim_m = scale * fric
             kst = m.stick_stiffness
             delta = internal[_I_DELTA] + sd * self._h
             if kst * delta > lim_p:
                 if not sliding:
                     sliding = True
-                    lim_p, lim_m = fwd, fric
+                    lim_p, lim_m = fwd + bar, fric
                 delta = lim_p / kst
             elif kst * delta < -lim_m:
                 if not sliding:
                     sliding = True
-                    lim_p, lim_m = fwd, fric
+                    lim_p, lim_m = fwd + bar, fric
                 delta = -lim_m / kst
             elif sliding and -m.stick_velocity < sd < m.stick_velocity:
                 sliding = False
@@ -681,10 +694,11 @@ class MliContactPlant(LeafSystem):
                 progress = s if s < self._length else self._length
         else:
             internal[_I_SLIDING] = 0.0
-        if k_bar > 0.0 and s > s_bar and z < m.obstruction_height and on_surface:
-            fb = k_bar * (s - s_bar) + m.obstruction_damping * sd
-            if fb > 0.0:
-                fx -= fb  # the barrier pushes back, never pulls
+            # Out of contact (above the surface, below the obstruction's top): a spring.
+            if k_bar > 0.0 and s > s_bar and z < m.obstruction_height and on_surface:
+                fb = k_bar * (s - s_bar) + m.obstruction_damping * sd
+                if fb > 0.0:
+                    fx -= fb  # the barrier pushes back, never pulls
 
         # --- Write the state. ---
         internal[_I_DELTA] = delta

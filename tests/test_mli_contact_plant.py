@@ -118,15 +118,16 @@ class Run:
                                                                           strict=True)])
 
 
-def make_rig(law: Callable, **kw):
+def make_rig(law: Callable, *, masses: tuple[float, float, float] = (0.3, 0.3, 1.0), **kw):
+    """`masses`: of the x and y carriages and the cutter (kg); the blade's mass along the
+    seam is their sum (1.6 kg by default; the WAM's is ≈ 0.3–0.5 kg)."""
     builder = DiagramBuilder()
     plant = builder.AddSystem(MultibodyPlant(H))
     plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, 0.0])
-    small = SpatialInertia(0.3, np.zeros(3), UnitInertia.SolidBox(0.05, 0.05, 0.05))
-    bx = plant.AddRigidBody("bx", small)
-    by = plant.AddRigidBody("by", small)
-    cutter = plant.AddRigidBody(
-        "cutter", SpatialInertia(1.0, np.zeros(3), UnitInertia.SolidBox(0.05, 0.05, 0.05)))
+    box = UnitInertia.SolidBox(0.05, 0.05, 0.05)
+    bx = plant.AddRigidBody("bx", SpatialInertia(masses[0], np.zeros(3), box))
+    by = plant.AddRigidBody("by", SpatialInertia(masses[1], np.zeros(3), box))
+    cutter = plant.AddRigidBody("cutter", SpatialInertia(masses[2], np.zeros(3), box))
     for name, parent, child, axis in (("jx", plant.world_body(), bx, [1, 0, 0]),
                                       ("jy", bx, by, [0, 1, 0]),
                                       ("jz", by, cutter, [0, 0, 1])):
@@ -149,9 +150,10 @@ def make_rig(law: Callable, **kw):
     return diagram, plant, mli, loggers
 
 
-def simulate(law: Callable, T: float, *, z0: float = 0.02, **kw) -> Run:
+def simulate(law: Callable, T: float, *, z0: float = 0.02,
+             masses: tuple[float, float, float] = (0.3, 0.3, 1.0), **kw) -> Run:
     """Run the rig for T s from the blade tip at (S0, 0, z0 − 0.02) (body at z0)."""
-    diagram, plant, mli, loggers = make_rig(law, **kw)
+    diagram, plant, mli, loggers = make_rig(law, masses=masses, **kw)
     sim = Simulator(diagram)
     ctx = sim.get_mutable_context()
     plant.SetPositions(plant.GetMyMutableContextFromRoot(ctx), [S0, 0.0, z0])
@@ -451,6 +453,19 @@ def test_hard_obstruction_stops_motion():
     assert np.max(run.Ft[during]) > run.predicted()[during].max() + 10.0
     # After it is removed, cutting resumes.
     assert run.tip[0][-1] > s_stop + 1e-3
+
+
+def test_hard_obstruction_holds_a_light_blade_without_chatter():
+    """Pressed against the wire, a blade as light as the WAM's along a seam (0.3 kg) must
+    come to rest and stay there. With the barrier as a spring in parallel with the stuck
+    bristle (1.5e5 N/m together) it chattered at ±5 mm/s, which the monitor read as motion
+    with a collapsed F_t (false SLIDING) while the gate held the blade."""
+    a = AnomalySpec("hard_obstruction", start=2.0, duration=1.5)
+    run = simulate(cutting_law(), 3.4, anomalies=[a], masses=(0.05, 0.05, 0.2))
+    held = run.window(2.3, 3.4)
+    assert np.max(np.abs(run.tip[3][held])) < 2e-4  # at rest: < 0.2 mm/s
+    assert np.ptp(run.tip[0][held]) < 5e-4  # only the wire giving under the rising push
+    assert np.max(run.Ft[held]) > run.predicted()[held].max() + 10.0  # the wire holds
 
 
 def test_hard_obstruction_at_seam_position():
