@@ -389,8 +389,10 @@ class HybridForceController(LeafSystem):
             fw1 = R1[0] * f0 + R1[1] * f1 + R1[2] * f2
             fw2 = R2[0] * f0 + R2[1] * f1 + R2[2] * f2
             keep = self._hold_keep
-            ix = _toward_zero(ctrl[_IX] * keep, -(fw0 * u0 + fw1 * u1 + fw2 * u2))
-            iy = _toward_zero(ctrl[_IY] * keep, -(fw0 * w0 + fw1 * w1 + fw2 * w2))
+            ix = _hold_integral(ctrl[_IX] * keep, -(fw0 * u0 + fw1 * u1 + fw2 * u2),
+                                V[3] * u0 + V[4] * u1 + V[5] * u2)
+            iy = _hold_integral(ctrl[_IY] * keep, -(fw0 * w0 + fw1 * w1 + fw2 * w2),
+                                V[3] * w0 + V[4] * w1 + V[5] * w2)
         else:
             ix = _clamp(ctrl[_IX] + ki_p_dt * es_x, i_p_max)
             iy = _clamp(ctrl[_IY] + ki_p_dt * es_y, i_p_max)
@@ -481,14 +483,21 @@ def _clamp(x: float, limit: float) -> float:
     return limit if x > limit else (-limit if x < -limit else x)
 
 
-def _toward_zero(i: float, resist: float) -> float:
-    """An integral push `i` limited to the resistance `resist` it works against: same sign
-    and no larger (0 if the environment does not resist it)."""
-    if i > 0.0:
-        return i if i < resist else (resist if resist > 0.0 else 0.0)
-    if i < 0.0:
-        return i if i > resist else (resist if resist < 0.0 else 0.0)
-    return 0.0
+_SLIDING_SPEED = 1e-3  # m/s: a blade moving faster than this along a push is not held
+
+
+def _hold_integral(i: float, resist: float, v: float) -> float:
+    """The integral push `i` (already faded) while holding still: if the blade is sliding
+    the way `i` pushes it (faster than _SLIDING_SPEED), limited to the resistance `resist`
+    it works against (same sign, no larger; 0 if nothing resists), so the PD alone brakes
+    the blade. A blade at rest is left alone: static friction holds whatever the push is,
+    and limiting the push to the (fluctuating) friction reaction of a stuck blade would
+    ratchet it down at once and spring the blade's pre-sliding deflection back."""
+    if i > 0.0 and v > _SLIDING_SPEED and i > resist:
+        return resist if resist > 0.0 else 0.0
+    if i < 0.0 and v < -_SLIDING_SPEED and i < resist:
+        return resist if resist < 0.0 else 0.0
+    return i
 
 
 def _only_instance(plant: MultibodyPlant) -> ModelInstanceIndex:

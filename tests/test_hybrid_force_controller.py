@@ -9,6 +9,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialForce, SpatialVelocity
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce, MultibodyPlant
+from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
@@ -353,8 +354,16 @@ def test_holding_still_the_plane_integral_never_outpushes_the_resistance_and_fad
     resist = _resistance_along_seam(plant, h, h.q0, f_slip, seam)
     assert 1.0 < resist < 1.5
 
-    def wound_up(cmd, f_T):
-        ctx = _fixed_context(ctrl, plant, h, h.q0, cmd=cmd, f_T=f_T)
+    # Joint velocities that move the blade tip along the seam at 5 mm/s (sliding on).
+    c = plant.CreateDefaultContext()
+    plant.SetPositions(c, h.wam, h.q0)
+    J = plant.CalcJacobianTranslationalVelocity(
+        c, JacobianWrtVariable.kV, h.blade_tip_frame, np.zeros(3), plant.world_frame(),
+        plant.world_frame())
+    v_slide = np.linalg.pinv(J) @ (np.array(seam.u_W) * 0.005)
+
+    def wound_up(cmd, f_T, v=None):
+        ctx = _fixed_context(ctrl, plant, h, h.q0, cmd=cmd, f_T=f_T, v=v)
         ctx.get_mutable_discrete_state(1).SetAtIndex(0, 6.0)  # ix: 6 N along +u
         return ctx
 
@@ -362,20 +371,22 @@ def test_holding_still_the_plane_integral_never_outpushes_the_resistance_and_fad
     moving = wound_up(make_command(p, np.array(seam.u_W) * 0.005), f_slip)
     _step(ctrl, moving)
     assert moving.get_discrete_state(1).GetAtIndex(0) == pytest.approx(6.0, abs=1e-3)
-    # Hold: at once no more than the measured resistance, then it fades.
-    hold = wound_up(make_command(p), f_slip)
+    # Hold while the blade slides on: at once no more than the measured resistance.
+    hold = wound_up(make_command(p), f_slip, v_slide)
     _step(ctrl, hold)
     keep = np.exp(-1e-3 / g.i_plane_hold_time)
     assert hold.get_discrete_state(1).GetAtIndex(0) == pytest.approx(resist, rel=1e-9)
-    # Against a larger resistance (a stuck blade holding the push): it only fades, slowly
-    # enough that the blade's pre-sliding spring relaxes at a fraction of a mm/s.
-    stuck = wound_up(make_command(p), (-8.0, 0.0, 3.0))
-    for _ in range(100):
-        _step(ctrl, stuck)
-    assert stuck.get_discrete_state(1).GetAtIndex(0) == pytest.approx(6.0 * keep ** 100)
     # Nothing resisting (blade lifted off): no push at all.
-    free = wound_up(make_command(p), (0.0, 0.0, 0.0))
+    free = wound_up(make_command(p), (0.0, 0.0, 0.0), v_slide)
     _step(ctrl, free)
     assert free.get_discrete_state(1).GetAtIndex(0) == 0.0
+    # A stuck blade (at rest), whatever its friction reaction: the push only fades, slowly
+    # enough that the blade's pre-sliding spring relaxes at a fraction of a mm/s (limiting
+    # it to the fluctuating reaction would ratchet it down and spring the blade back).
+    for f_T in ((-8.0, 0.0, 3.0), f_slip):
+        stuck = wound_up(make_command(p), f_T)
+        for _ in range(100):
+            _step(ctrl, stuck)
+        assert stuck.get_discrete_state(1).GetAtIndex(0) == pytest.approx(6.0 * keep ** 100)
     with pytest.raises(ValueError):
         make_controller(plant, h, gains=HybridForceGains(i_plane_hold_time=0.0))
