@@ -52,6 +52,7 @@ PHASE_STOPPED = 4  # reacted to a failure: holding in place
 PHASE_BACKING_OFF = 5  # moving back along the seam (−u) by the back-off distance
 PHASE_RESUMING = 6  # waiting; then the resume counter goes up; holding a moment, then cutting
 PHASE_DONE = 7  # reached the stop point: holding there
+PHASE_RETURNING = 8  # after a back-off: moving slowly forward to where the cut had stopped
 PHASE_NAMES = {
     PHASE_APPROACH: "approach",
     PHASE_TOUCHDOWN: "touchdown",
@@ -61,6 +62,7 @@ PHASE_NAMES = {
     PHASE_BACKING_OFF: "backing_off",
     PHASE_RESUMING: "resuming",
     PHASE_DONE: "done",
+    PHASE_RETURNING: "returning",
 }
 
 _INF = math.inf
@@ -115,6 +117,11 @@ class CutPlan:
             negative value for the tension strategy's blade under the tape).
         force_ramp_time: force mode: the set point ramps 0 → ``force_set_point`` over this
             time after the descent, before the cut starts (s).
+        hook_depth: a pull cut (tension strategy: ``force_set_point`` < 0 in force mode,
+            ``depth`` < 0 in position mode) needs the blade under the tape first: the
+            descent goes down to z = −hook_depth (or touchdown_z if lower) — where the
+            contact hooks the tape — and, in position mode, then rises back at
+            ``touchdown_speed`` to the operator's height z = −depth (m, ≥ 0).
         depth: position mode: mean operator depth below the surface (m, + into the MLI;
             z = −depth). Negative for a tension cut (pulled outward).
         depth_variation: position mode: bound of the operator's slow depth variation (m);
@@ -126,6 +133,11 @@ class CutPlan:
         stop_time: after reacting, hold for this long before backing off (s).
         backoff: distance to back off along the seam (m, ≥ 0).
         backoff_speed: back-off speed (m/s).
+        return_speed: after a back-off the cut resumes from where it had stopped: the blade
+            first goes back there over the already-cut stretch at this speed (m/s), then cuts
+            on from rest. Slow: over cut tape only friction resists, which a force-model
+            monitor reads as the cutter sliding without cutting whenever the blade moves
+            faster than its motion threshold (1 mm/s, the paper's Table II).
         speed_ramp_time: every motion along the seam (cutting, back-off) starts from rest and
             comes to rest smoothly: the speed follows a smoothstep 3x²−2x³ from 0 to the
             cruise speed over this time, and back to 0 over this time at a stop (s; 0 = speed
@@ -153,6 +165,7 @@ class CutPlan:
     touchdown_speed: float = 0.005
     touchdown_z: float = 0.0
     force_ramp_time: float = 0.5
+    hook_depth: float = 0.0005
     depth: float = 0.0006
     depth_variation: float = 0.0004
     depth_variation_time: float = 4.0
@@ -162,6 +175,7 @@ class CutPlan:
     stop_time: float = 0.5
     backoff: float = 0.004
     backoff_speed: float = 0.005
+    return_speed: float = 0.0008
     speed_ramp_time: float = 0.5
     wait: float = 1.0
     resume_hold: float = 0.5
@@ -179,7 +193,8 @@ class CutPlan:
         object.__setattr__(self, "pauses", tuple(pauses))
         if self.p_W_start is not None:
             object.__setattr__(self, "p_W_start", tuple(float(v) for v in self.p_W_start))
-        for name in ("cutting_speed", "approach_speed", "touchdown_speed", "backoff_speed"):
+        for name in ("cutting_speed", "approach_speed", "touchdown_speed", "backoff_speed",
+                     "return_speed"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"CutPlan.{name} must be > 0")
         for name in (
@@ -193,6 +208,7 @@ class CutPlan:
             "resume_hold",
             "start_time",
             "speed_ramp_time",
+            "hook_depth",
         ):
             if getattr(self, name) < 0.0:
                 raise ValueError(f"CutPlan.{name} must be >= 0")
@@ -235,6 +251,7 @@ class OperatorState:
     next_pause_t: int = 0  # index of the next pending time pause (sorted by time)
     pause_end: float = 0.0  # end time of the current pause (s)
     resume: int = 0  # resume counter sent in CMD_RESUME
+    s_front: float = -_INF  # where the cut stopped at the last reaction (m)
     resumed: bool = False  # in PHASE_RESUMING: the counter has gone up
     react_due: float = _INF  # time the operator will react to a failure it has seen (s)
     prev_abort: bool = False  # telemetry abort at the previous tick (edge detection)
@@ -310,7 +327,7 @@ class ScriptedOperator(LeafSystem):
       (N, + compression; 0 in position mode), resume counter. State output port, updated
       every ``period``.
     - ``operator_phase`` (1): PHASE_* code (0 approach, 1 touchdown, 2 cutting, 3 paused,
-      4 stopped, 5 backing_off, 6 resuming, 7 done). State output port.
+      4 stopped, 5 backing_off, 6 resuming, 7 done, 8 returning). State output port.
 
     The command (lateral offset y = 0 throughout):
 
@@ -327,19 +344,23 @@ class ScriptedOperator(LeafSystem):
       follows first decelerates to rest at the plan's rate.
     - paused / stopped / resuming / done: hold (v = 0) once at rest.
     - backing_off: s decreases by ``backoff`` metres at ``backoff_speed`` (with the ramps).
+    - returning: after the resume, back to where the cut had stopped at ``return_speed``
+      (skipped when the operator re-synced to the robot's held position: it is there).
 
     Reaction: a rising edge of TLM_ABORT (if ``react_to_abort``) or a change of TLM_TRUTH to
     a non-zero kind (if ``react_to_video``), seen at a tick while cutting or paused,
     schedules the reaction at that tick + ``reaction_time``. Then: stopped
     (``stop_time``) → backing_off → resuming (``wait``, then the resume counter goes up,
-    then ``resume_hold``) → cutting from where it stands. Edges seen during the reaction
+    then ``resume_hold``) → returning to where the cut had stopped → cutting. Edges seen
+    during the reaction
     sequence are ignored (they are the same failure, still on the video). When the resume
     is sent while the telemetry shows the monitor's abort, the robot is being held by its
     motion gate, not where the operator's own commands put it, so the operator first
     re-syncs its seam coordinate to the telemetry tip position (TLM_P), which the robot has
     been holding still for longer than the link delay: the command the re-armed gate then
-    passes on continues from where the robot is, without a jump. Without the abort (no
-    monitor) the robot did follow the operator's commands, so it continues from its own.
+    passes on continues from where the robot is, without a jump (and without a return: the
+    robot never backed off). Without the abort (no monitor) the robot did follow the
+    operator's commands, so it goes back over the backed-off stretch itself, slowly.
 
     Depth drift (position mode): z = −(depth + depth_variation·w(τ)·g(τ)), τ the time spent
     cutting, g a normalised sum of three sinusoids with seeded periods around
@@ -377,8 +398,17 @@ class ScriptedOperator(LeafSystem):
         )
         self._t_app_end = plan.start_time + self._d_app / plan.approach_speed
         self._z_contact = plan.touchdown_z if plan.force_control else -plan.depth
-        self._t_descent = (plan.approach_height - self._z_contact) / plan.touchdown_speed
-        self._t_touchdown = self._t_descent + (plan.force_ramp_time if plan.force_control else 0.0)
+        # A pull cut first hooks the blade under the tape: down to z_low, then (position
+        # mode) back up to the operator's height.
+        pull = plan.force_set_point < 0.0 if plan.force_control else plan.depth < 0.0
+        self._z_low = min(self._z_contact, -plan.hook_depth) if pull else self._z_contact
+        self._t_descent = (plan.approach_height - self._z_low) / plan.touchdown_speed
+        self._t_rise = (
+            0.0 if plan.force_control else (self._z_contact - self._z_low) / plan.touchdown_speed
+        )
+        self._t_touchdown = self._t_descent + self._t_rise + (
+            plan.force_ramp_time if plan.force_control else 0.0
+        )
         self._mode = NORMAL_MODE_FORCE if plan.force_control else NORMAL_MODE_POSITION
         self._f_cut = float(plan.force_set_point) if plan.force_control else 0.0
         self._end_s = plan.end_s
@@ -441,7 +471,7 @@ class ScriptedOperator(LeafSystem):
     # --- The plan as closed-form functions of the anchor --------------------------------------
     def _z_cut(self, tau: float) -> float:
         if self._plan.force_control:
-            return self._z_contact
+            return self._z_low  # the height set point is not used in force mode
         g = 0.0
         for a, w, ph in self._drift:
             g += a * math.sin(w * tau + ph)
@@ -547,7 +577,7 @@ class ScriptedOperator(LeafSystem):
             return max(st.pause_end, t_rest)
         if p == PHASE_STOPPED:
             return max(st.t0 + plan.stop_time, t_rest)
-        if p == PHASE_BACKING_OFF:
+        if p in (PHASE_BACKING_OFF, PHASE_RETURNING):
             return t_rest
         if p == PHASE_RESUMING:
             return max(st.t0 + plan.wait + (plan.resume_hold if st.resumed else 0.0), t_rest)
@@ -614,9 +644,10 @@ class ScriptedOperator(LeafSystem):
         if p == PHASE_STOPPED:
             s = self._rest_s(st)
             if plan.backoff > 0.0:
-                return rep(st, phase=PHASE_BACKING_OFF, t0=t, s0=s,
+                return rep(st, phase=PHASE_BACKING_OFF, t0=t, s0=s, s_front=s,
                            **self._start_move(plan.backoff, -plan.backoff_speed))
-            return rep(st, phase=PHASE_RESUMING, t0=t, resumed=False, **self._hold_from(st, t))
+            return rep(st, phase=PHASE_RESUMING, t0=t, resumed=False, s_front=s,
+                       **self._hold_from(st, t))
         if p == PHASE_BACKING_OFF:
             return rep(st, phase=PHASE_RESUMING, t0=t, s0=st.s0 - plan.backoff, resumed=False,
                        mv_ramp=0.0, mv_speed=0.0, mv_dec=_INF, mv_tau=0.0)
@@ -627,9 +658,18 @@ class ScriptedOperator(LeafSystem):
                     # The robot's gate is holding it: continue from where it really is.
                     p_tlm = tlm[TLM_P]
                     s = self._seam.coords((p_tlm[0], p_tlm[1], p_tlm[2]))[0]
+                    # That is where its cut stopped too: nothing to go back over.
+                    return rep(st, s0=s, s_front=s, resume=st.resume + 1, resumed=True,
+                               mv_ramp=0.0, mv_speed=0.0, mv_dec=_INF, mv_tau=0.0)
                 return rep(st, s0=s, resume=st.resume + 1, resumed=True,
                            mv_ramp=0.0, mv_speed=0.0, mv_dec=_INF, mv_tau=0.0)
+            if st.s0 < st.s_front - _EPS:
+                # Back over the already-cut stretch, slowly, to where the cut had stopped.
+                return rep(st, phase=PHASE_RETURNING, t0=t, resumed=False,
+                           **self._start_move(st.s_front - st.s0, plan.return_speed))
             return self._start_cutting(rep(st, resumed=False), t, st.s0)
+        if p == PHASE_RETURNING:
+            return self._start_cutting(st, t, st.s_front)
         return st
 
     def _advance(self, st: OperatorState, t: float, tlm: list[float]) -> OperatorState:
@@ -687,8 +727,18 @@ class ScriptedOperator(LeafSystem):
                     -plan.touchdown_speed * n[1],
                     -plan.touchdown_speed * n[2],
                 )
+            elif tt < self._t_descent + self._t_rise:  # pull cut, position mode: rise
+                mode, f = NORMAL_MODE_POSITION, 0.0
+                z = self._z_low + plan.touchdown_speed * (tt - self._t_descent)
+                pos = seam.point(st.s0, 0.0, z)
+                n = seam.n_W
+                v = (
+                    plan.touchdown_speed * n[0],
+                    plan.touchdown_speed * n[1],
+                    plan.touchdown_speed * n[2],
+                )
             else:
-                pos = seam.point(st.s0, 0.0, self._z_contact)
+                pos = seam.point(st.s0, 0.0, self._z_low if plan.force_control else self._z_contact)
                 if plan.force_control:
                     r = (
                         (tt - self._t_descent) / plan.force_ramp_time
@@ -703,7 +753,7 @@ class ScriptedOperator(LeafSystem):
             s, sd = self._sv_at(st, t)
             pos = seam.point(s, 0.0, self._z_cut(tau))
             v = seam.to_world((sd, 0.0, self._dz_cut(tau)))
-        else:  # backing off; paused, stopped, resuming, done: hold (after coming to rest)
+        else:  # backing off, returning; paused, stopped, resuming, done: hold (once at rest)
             s, sd = self._sv_at(st, t)
             pos = seam.point(s, 0.0, st.z0)
             if sd != 0.0:

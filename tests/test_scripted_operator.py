@@ -17,6 +17,7 @@ from systems.scripted_operator import (
     PHASE_DONE,
     PHASE_PAUSED,
     PHASE_RESUMING,
+    PHASE_RETURNING,
     PHASE_STOPPED,
     PHASE_TOUCHDOWN,
     CutPlan,
@@ -171,6 +172,7 @@ def _reaction_plan(**kw) -> CutPlan:
         stop_time=0.5,
         backoff=0.004,
         backoff_speed=0.004,
+        return_speed=0.004,
         wait=1.0,
         resume_hold=0.5,
         speed_ramp_time=0.0,  # speed steps (test_smooth_* cover the ramps)
@@ -255,6 +257,15 @@ def test_back_off_then_resume_increments_the_counter(resync: bool) -> None:
     # stopped it, else from where its own back-off left it.
     s_from = SEAM.coords(tuple(p_robot))[0] if resync else s_react - plan.backoff
     assert _s(cmd[at(t_resume + 0.25)]) == pytest.approx(s_from, abs=1e-9)
+    if not resync:
+        # Its own robot backed off with it: back over the cut stretch to where the cut had
+        # stopped, at the (slow) return speed, before cutting on.
+        i = at(t_cut + 0.5)
+        assert phase[i] == PHASE_RETURNING
+        assert _s(cmd[i]) == pytest.approx(s_from + plan.return_speed * 0.5, abs=1e-9)
+        np.testing.assert_allclose(cmd[i][CMD_V], plan.return_speed * u, atol=1e-12)
+        t_cut += plan.backoff / plan.return_speed
+        s_from = s_react
     i = at(t_cut + 1.0)
     assert phase[i] == PHASE_CUTTING
     assert _s(cmd[i]) == pytest.approx(s_from + 0.005 * 1.0, abs=1e-9)
@@ -457,5 +468,11 @@ def test_smooth_reaction_decelerates_back_off_and_resume_ramp(ramp: float) -> No
     assert s_rest == pytest.approx(s_stop, abs=1e-12)
     assert s[resuming[0]] == pytest.approx(s_stop - plan.backoff, abs=1e-12)
     assert np.all(sd[resuming] == 0.0)
+    # Back to where the cut stopped, slowly (no faster than the return speed), then the cut
+    # resumes from rest there.
+    ret = np.flatnonzero(phase == PHASE_RETURNING)
+    assert len(ret) > 0 and np.all(sd[ret] >= 0.0)
+    assert sd[ret].max() == pytest.approx(plan.return_speed)
     cut = np.flatnonzero((phase == PHASE_CUTTING) & (t > t[resuming[0]]))
-    assert sd[cut[0]] == 0.0 and sd[cut[-1]] == pytest.approx(plan.cutting_speed)
+    assert cut[0] == ret[-1] + 1 and s[ret[-1]] <= s_stop + 1e-12
+    assert abs(sd[cut[0]]) <= a_max * T and sd[cut[-1]] == pytest.approx(plan.cutting_speed)
