@@ -476,3 +476,28 @@ def test_smooth_reaction_decelerates_back_off_and_resume_ramp(ramp: float) -> No
     cut = np.flatnonzero((phase == PHASE_CUTTING) & (t > t[resuming[0]]))
     assert cut[0] == ret[-1] + 1 and s[ret[-1]] <= s_stop + 1e-12
     assert abs(sd[cut[0]]) <= a_max * T and sd[cut[-1]] == pytest.approx(plan.cutting_speed)
+
+
+@pytest.mark.parametrize("force_control", [False, True])
+def test_pull_cut_touchdown_hooks_the_blade_under_the_tape(force_control: bool) -> None:
+    """Tension strategy: the blade must get under the tape (z ≤ 0, where the contact hooks
+    it) before it pulls. Before the fix, position mode descended straight to z = +depth
+    above the surface and the blade never touched the tape for the whole cut."""
+    depth = -0.002  # pulled 2 mm out
+    plan = CutPlan(seam=SEAM, force_control=force_control, force_set_point=-3.0, depth=depth,
+                   depth_variation=0.0, approach_height=0.01, touchdown_speed=0.01,
+                   force_ramp_time=0.5, hook_depth=0.0005, speed_ramp_time=0.0)
+    log = _run(ScriptedOperator(plan), 3.0)
+    z = np.array([_z(c) for c in log["cmd"]])
+    phase = log["phase"]
+    touchdown = phase == PHASE_TOUCHDOWN
+    assert z[touchdown].min() == pytest.approx(-0.0005, abs=1e-9)  # under the tape
+    assert np.abs(np.diff(z)).max() <= 0.01 * T + 1e-12  # no jump: at touchdown speed
+    k = int(np.argmax(phase == PHASE_CUTTING))
+    if force_control:
+        assert log["cmd"][k][CMD_F_N] == -3.0 and log["cmd"][k][CMD_NORMAL_MODE] == 1.0
+        t_cut = (0.01 + 0.0005) / 0.01 + 0.5
+    else:
+        assert z[k] == pytest.approx(-depth, abs=1e-9)  # then up to the operator's height
+        t_cut = (0.01 + 0.0005) / 0.01 + (0.0005 - depth) / 0.01
+    assert log["t"][k] == pytest.approx(t_cut, abs=T + 1e-9)
