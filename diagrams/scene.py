@@ -130,8 +130,12 @@ def load_scene_spec(path: Path | str | None = None) -> SceneSpec:
 # Inverse kinematics on a private kinematic model of arm + cutter.
 
 
-def _add_arm_and_cutter(plant: MultibodyPlant) -> tuple[ModelInstanceIndex, ModelInstanceIndex]:
-    parser = Parser(plant)
+def add_arm_and_cutter(plant: MultibodyPlant, *, prefix: str = ""
+                       ) -> tuple[ModelInstanceIndex, ModelInstanceIndex]:
+    """Add the WAM (base welded to the world) and the cutter (welded to its flange) to
+    `plant`; returns their model instances. `prefix` scopes the model names (e.g. "ghost"
+    gives "ghost::wam7"), so a second copy in the same SceneGraph draws under its own path."""
+    parser = Parser(plant, model_name_prefix=prefix)
     (wam,) = parser.AddModels(str(WAM_URDF))
     (cutter,) = parser.AddModels(str(CUTTER_SDF))
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("wam_base", wam))
@@ -152,7 +156,7 @@ class _KinematicModel:
 @functools.cache
 def _kinematic_model() -> _KinematicModel:
     plant = MultibodyPlant(0.0)
-    _add_arm_and_cutter(plant)
+    add_arm_and_cutter(plant)
     plant.Finalize()
     return _KinematicModel(
         plant=plant,
@@ -315,7 +319,7 @@ def add_scene(
     the only contact model.
     """
     spec = spec if spec is not None else load_scene_spec()
-    wam, cutter = _add_arm_and_cutter(plant)
+    wam, cutter = add_arm_and_cutter(plant)
     (panel,) = Parser(plant).AddModels(str(PANEL_SDF))
     if not spec.X_WP.IsNearlyEqualTo(_panel_pose_in_sdf(), 1e-9):
         # The SDF carries its own weld to the world; a spec that moves the panel would

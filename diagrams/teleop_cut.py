@@ -40,7 +40,7 @@ from pydrake.systems.primitives import (
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
 from diagrams.scenario import Scenario
-from diagrams.scene import SceneHandles, _add_arm_and_cutter, add_scene
+from diagrams.scene import SceneHandles, add_arm_and_cutter, add_scene
 from monitor import MonitorParams
 from systems.force_sensor import ForceSensor
 from systems.ground_task_model import GroundTaskModel
@@ -156,7 +156,7 @@ def _make_ghost(builder: DiagramBuilder, scene_graph, q0: np.ndarray):
     """A kinematic copy of the arm and tool, drawn translucent, never simulated."""
     ghost = MultibodyPlant(0.0)
     ghost.RegisterAsSourceForSceneGraph(scene_graph)
-    _add_arm_and_cutter(ghost)
+    add_arm_and_cutter(ghost, prefix="ghost")
     ghost.Finalize()
     source = ghost.get_source_id()
     inspector = scene_graph.model_inspector()
@@ -384,7 +384,7 @@ def make_teleop_cut(*, scenario: Scenario, monitor_enabled: bool = True, meshcat
 def _ghost_model(q0: np.ndarray) -> GroundTaskModel:
     """The ground's kinematic model of the arm (its own plant: the ground has no robot)."""
     kin = MultibodyPlant(0.0)
-    _add_arm_and_cutter(kin)
+    add_arm_and_cutter(kin)
     kin.Finalize()
     tip = kin.GetFrameByName("blade_tip")
     # 25 Hz: the ghost is for the operator's eyes (the display rate), not for control.

@@ -11,7 +11,7 @@ from pydrake.math import RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import Simulator
 
-from diagrams.scene import _add_arm_and_cutter, load_scene_spec, solve_seam_point
+from diagrams.scene import add_arm_and_cutter, load_scene_spec, solve_seam_point
 from monitor import MonitorParams
 from systems.ground_task_model import GroundTaskModel
 from systems.meshcat_overlay import LABELS, MeshcatOverlay, text_segments
@@ -100,7 +100,7 @@ def test_ghost_follows_the_commanded_tip():
     seam = spec.seam("left")
     q0 = solve_seam_point(seam, 0.01, height=0.02)
     kin = MultibodyPlant(0.0)
-    _add_arm_and_cutter(kin)
+    add_arm_and_cutter(kin)
     kin.Finalize()
     tip = kin.GetFrameByName("blade_tip")
     c = kin.CreateDefaultContext()

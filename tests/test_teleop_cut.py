@@ -23,7 +23,7 @@ def short_scenario(**overrides):
     """
     base = load_scenario("default")
     doc = {
-        "scenario": {"name": "short", "seed": 5, "duration": 21.0},
+        "scenario": {"name": "short", "seed": 5, "duration": 32.0},
         "cut": {"seam": "left", "strategy": "compression", "force_control": True,
                 "speed": 0.005, "start": 0.01, "length": 0.055},
         "anomaly": [
@@ -49,7 +49,7 @@ def test_log_layout_and_files(monitored):
     for name in ("log.csv", "summary.json", "report.png", "diagram.dot"):
         assert (monitored.out_dir / name).stat().st_size > 0, name
     t = monitored.log["t"]
-    assert t[-1] == pytest.approx(21.0, abs=0.011)
+    assert t[-1] == pytest.approx(32.0, abs=0.011)
     assert np.allclose(np.diff(t), 0.01)
 
 
@@ -104,15 +104,21 @@ def test_same_seed_gives_identical_logs(tmp_path: Path):
 
 
 def test_without_monitor_the_cut_goes_on_until_the_ground_stops_it(tmp_path: Path):
-    sc = short_scenario()
+    sc = short_scenario().with_duration(16.0)
     off = run_cut(sc, tmp_path / "off", monitor_enabled=False, record=False)
     log = off.log
     assert log["abort"].max() == 1.0  # the monitor still runs and is logged ...
     assert log["gate_latched"].max() == 0.0  # ... but never stops the robot
     onset = off.summary["labeled_anomalies"][0]["start"]
-    stop = first_stop_after(log["t"], log["s_dot"], onset, threshold=1e-3, hold=0.2)
-    minimum = 2 * sc.link.latency + sc.operator.reaction_time
-    assert stop is not None and stop - onset >= minimum - 0.1, (onset, stop)
+    ground_stop = 2 * sc.link.latency + sc.operator.reaction_time  # earliest possible
+    t, s = log["t"], log["s"]
+    i0, i1 = np.searchsorted(t, [onset, onset + ground_stop - 0.2])
+    # The blade pushes on through the bunching until the ground's stop arrives (a sudden
+    # bunching stalls it briefly first) ...
+    assert s[i1] - s[i0] > 0.5 * sc.cut.speed * (ground_stop - 0.2)
+    # ... and stops for good only after 2 × latency + reaction.
+    stop = first_stop_after(t, log["s_dot"], onset + 0.5, threshold=1e-3, hold=0.5)
+    assert stop is not None and stop - onset >= ground_stop - 0.1, (onset, stop)
 
 
 def test_replay_html_holds_the_recording(tmp_path: Path):
@@ -121,11 +127,12 @@ def test_replay_html_holds_the_recording(tmp_path: Path):
     html = (tmp_path / "rec" / "replay.html").read_text()
     messages = meshcat_messages(html)
     objects = {m["path"] for m in messages if m.get("type") == "set_object"}
-    assert any(p.startswith("/scene/") for p in objects)  # the plant's geometry
+    assert any(p.startswith("/drake/scene/wam7/") for p in objects)  # the arm
     assert "/mlicut/label/NORMAL" in objects and "/mlicut/lamp/ABORT" in objects
     (anim,) = [m for m in messages if m.get("type") == "set_animation"]
     tracks = {a["path"] for a in anim["animations"]}
-    assert any(p.startswith("/scene/") for p in tracks), "the arm is not animated"
+    assert "/drake/scene/wam7/wam_link7" in tracks, "the arm is not animated"
+    assert "/drake/scene/ghost/wam7/wam_link7" in tracks, "the ghost is not animated"
     assert "/mlicut/label/NORMAL" in tracks  # the condition label is shown over time
 
 
