@@ -71,7 +71,11 @@ from systems.task_monitor_system import (
 )
 from systems.teleop_channel import TeleopChannel
 
-PLANT_STEP = 1e-3  # s; the penalty contact and the controller run at this step
+PLANT_STEP = 1e-3  # s; the penalty contact runs at this step
+# s; the WAM's joint-torque loop runs at 500 Hz (as Barrett's own controllers do); the
+# controller's force-hold and tracking tests pass at this period, and it halves the
+# Python cost per plant step.
+CONTROL_PERIOD = 2e-3
 MONITOR_PERIOD = 0.01  # s; the paper's 100 Hz force sampling
 LOG_PERIOD = 0.01  # s
 GHOST_PERIOD = 0.04  # s
@@ -257,7 +261,7 @@ def make_teleop_cut(*, scenario: Scenario, monitor_enabled: bool = True, meshcat
     builder.Connect(uplink.get_output_port(0), gate.get_input_port(0))
     controller = builder.AddNamedSystem("hybrid_force_controller", HybridForceController(
         plant, tip_frame=scene.blade_tip_frame, seam=seam, model_instance=scene.wam,
-        control_period=PLANT_STEP, q_posture=q0, excitation=scenario.cut.excitation))
+        control_period=CONTROL_PERIOD, q_posture=q0, excitation=scenario.cut.excitation))
     builder.Connect(gate.get_output_port(0), controller.get_input_port(1))
     builder.Connect(plant.get_state_output_port(scene.wam), controller.get_input_port(0))
     builder.Connect(controller.get_output_port(0), plant.get_actuation_input_port(scene.wam))

@@ -125,7 +125,8 @@ def make_controller(plant, h, seam_name="left", **kw) -> HybridForceController:
         plant, tip_frame=h.blade_tip_frame, seam=h.seam(seam_name), q_posture=h.q0, **kw)
 
 
-def simulate_cut(*, seam_name: str, force_mode: bool, depth: float = 0.0, f_n: float = 3.0):
+def simulate_cut(*, seam_name: str, force_mode: bool, depth: float = 0.0, f_n: float = 3.0,
+                 control_period: float = 1e-3):
     """Blade starts on the seam start (at the force-equilibrium depth in force mode), holds
     for T_START, then the command moves along the seam at SPEED. Returns logs and seam."""
     builder = DiagramBuilder()
@@ -133,7 +134,8 @@ def simulate_cut(*, seam_name: str, force_mode: bool, depth: float = 0.0, f_n: f
     h = add_scene(plant)
     plant.Finalize()
     seam = h.seam(seam_name)
-    ctrl = builder.AddNamedSystem("controller", make_controller(plant, h, seam_name))
+    ctrl = builder.AddNamedSystem("controller", make_controller(
+        plant, h, seam_name, control_period=control_period))
     surf = builder.AddNamedSystem("surface", CompliantSurface(
         body_index=h.cutter_body.index(), p_BT=h.p_BT, R_BT=h.R_BT, seam=seam))
     builder.Connect(plant.get_body_poses_output_port(), surf.get_input_port(0))
@@ -170,9 +172,12 @@ def _seam_coords(seam, pts: np.ndarray) -> np.ndarray:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("seam_name", ["left", "top"])
-def test_force_mode_holds_3N_and_tracks_seam(seam_name):
-    logs, seam, ctrl = simulate_cut(seam_name=seam_name, force_mode=True)
+@pytest.mark.parametrize(("seam_name", "control_period"),
+                         [("left", 1e-3), ("top", 1e-3), ("left", 2e-3)])
+def test_force_mode_holds_3N_and_tracks_seam(seam_name, control_period):
+    # 2 ms is the full diagram's control period (the WAM's 500 Hz loop) on the 1 ms plant.
+    logs, seam, ctrl = simulate_cut(seam_name=seam_name, force_mode=True,
+                                    control_period=control_period)
     t = logs["force_T"].sample_times()
     f = logs["force_T"].data()
     tip = _seam_coords(seam, logs["tip"].data())
