@@ -355,7 +355,7 @@ def make_teleop_cut(*, scenario: Scenario, monitor_enabled: bool = True, meshcat
         meshcat.Delete()
         # Look at the seam from beside the arm, slightly above: arm, panel and label in view.
         target = np.array(seam.point(0.5 * seam.length))
-        meshcat.SetCameraPose(target + np.array([-0.25, -0.85, 0.45]), target)
+        meshcat.SetCameraPose(target + np.array([-0.35, -1.5, 0.55]), target)
         # The ghost's translucent colours must be set before the visualizer is added.
         ghost_plant, ghost_pose = _make_ghost(builder, scene_graph, q0)
         MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, MeshcatVisualizerParams(
