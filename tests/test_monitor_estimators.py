@@ -9,6 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from monitor import KalmanEstimator, MonitorParams, PaperRLS, TaskMonitor, paper_update
+from monitor.estimators import kalman_update
 
 
 def batch_ewls(h1, y, lam, x0, p0):
@@ -57,6 +58,26 @@ def test_monitor_inlined_update_is_bit_identical_to_paper_update():
         if k >= 2:
             assert out.updated
             s = paper_update(*s, fn, ft - (s[0] * fn + s[1]), *g)
+        assert (out.mu_hat, out.fc_hat) == (s[0], s[1])
+        assert mon.covariance == ((s[2], s[3]), (s[3], s[4]))
+
+
+def test_monitor_inlined_kalman_update_is_bit_identical_to_kalman_update():
+    # As above, for the kalman law: TaskMonitor inlines kalman_update for speed.
+    p = MonitorParams(window=3, observability_threshold=0.0, obstruction_threshold=1e9,
+                      tearing_threshold=1e9, sliding_threshold=1e9, estimator="kalman")
+    mon = TaskMonitor(p)
+    rng = np.random.default_rng(6)
+    q1, q2 = p.kalman_q
+    s = (p.mu0, p.fc0, p.p0, 0.0, p.p0)
+    for k in range(300):
+        fn = float(rng.uniform(1.0, 5.0))
+        ft = 0.5 * fn + 4.0 + float(rng.normal(0.0, 0.05))
+        out = mon.step(k * 0.01, ft, fn, 0.01, True)
+        if k >= 2:
+            assert out.updated
+            s = kalman_update(*s, fn, ft - (s[0] * fn + s[1]), q1, q2, p.kalman_r,
+                              p.kalman_p_max)
         assert (out.mu_hat, out.fc_hat) == (s[0], s[1])
         assert mon.covariance == ((s[2], s[3]), (s[3], s[4]))
 
