@@ -80,9 +80,15 @@ def labels_from_truth(t: np.ndarray, truth_kind: np.ndarray) -> list[Label]:
     return [Label(ANOMALY_NAMES[k], start, end) for k, start, end in runs(t, truth_kind)]
 
 
+STOP_HOLD = 0.5  # s a blade must stay below 1 mm/s to count as stopped (not a brief stall)
+
+
 def first_stop_after(t: np.ndarray, speed: np.ndarray, t0: float, *, threshold: float = 1e-3,
-                     hold: float = 0.1) -> float | None:
-    """First time ≥ t0 from which |speed| stays below `threshold` (m/s) for `hold` s."""
+                     hold: float = STOP_HOLD) -> float | None:
+    """First time ≥ t0 from which |speed| stays below `threshold` (m/s) for `hold` s.
+
+    The default hold is long enough that the brief stall of a blade meeting a sudden
+    bunching (it pushes through a few tenths of a second later) does not count."""
     i0 = int(np.searchsorted(t, t0))
     below = np.abs(speed[i0:]) < threshold
     run_start = None

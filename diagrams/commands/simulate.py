@@ -130,12 +130,21 @@ def _score_from_dict(d: dict[str, Any]):
 
 def compare_table(on: dict[str, Any], off: dict[str, Any]) -> list[dict[str, Any]]:
     """Per anomaly onset: travel and peak force after onset, monitor on versus off."""
+    # Pair the k-th anomaly of each kind: onsets scheduled by cut progress happen at
+    # different times when the two runs stop differently.
     rows = []
-    off_by_onset = {(a["kind"], a["onset"]): a for a in off["anomalies"]}
+    off_by_kind: dict[str, list[dict[str, Any]]] = {}
+    for b in off["anomalies"]:
+        off_by_kind.setdefault(b["kind"], []).append(b)
+    seen: dict[str, int] = {}
     for a in on["anomalies"]:
-        b = off_by_onset.get((a["kind"], a["onset"]))
+        k = seen.get(a["kind"], 0)
+        seen[a["kind"]] = k + 1
+        same = off_by_kind.get(a["kind"], [])
+        b = same[k] if k < len(same) else None
         rows.append({
             "kind": a["kind"], "onset": a["onset"],
+            "onset_no_monitor": None if b is None else b["onset"],
             "travel_mm_monitor": round(1000 * a["travel_after_onset_m"], 2),
             "travel_mm_no_monitor": None if b is None
             else round(1000 * b["travel_after_onset_m"], 2),
@@ -149,15 +158,15 @@ def compare_table(on: dict[str, Any], off: dict[str, Any]) -> list[dict[str, Any
 
 
 def print_compare(rows: list[dict[str, Any]]) -> None:
-    """The side-by-side table of --compare."""
-    print("after each onset:          travel (mm)          peak F_t (N)        stop after (s)")
-    print("kind       onset (s)   monitor  no monitor   monitor  no monitor  monitor  no monitor")
+    """The side-by-side table of --compare (onset: the monitored run's)."""
+    print("after each onset       travel (mm)          peak F_t (N)         stopped after (s)")
+    print("kind       onset (s)   monitor  no monitor   monitor  no monitor   monitor  no monitor")
 
-    def f(x, fmt):
-        return "-" if x is None else format(x, fmt)
+    def f(x, width, digits):
+        return f"{'-':>{width}}" if x is None else f"{x:{width}.{digits}f}"
 
     for r in rows:
-        print(f"{r['kind']:<10} {r['onset']:8.2f}  {f(r['travel_mm_monitor'], '8.1f')}  "
-              f"{f(r['travel_mm_no_monitor'], '10.1f')}  {f(r['peak_force_N_monitor'], '8.2f')}"
-              f"  {f(r['peak_force_N_no_monitor'], '10.2f')}  "
-              f"{f(r['stop_delay_s_monitor'], '7.2f')}  {f(r['stop_delay_s_no_monitor'], '10.2f')}")
+        print(f"{r['kind']:<10} {r['onset']:9.2f}  {f(r['travel_mm_monitor'], 8, 1)}  "
+              f"{f(r['travel_mm_no_monitor'], 10, 1)}  {f(r['peak_force_N_monitor'], 8, 2)}  "
+              f"{f(r['peak_force_N_no_monitor'], 10, 2)}  {f(r['stop_delay_s_monitor'], 8, 2)}"
+              f"  {f(r['stop_delay_s_no_monitor'], 10, 2)}")
