@@ -33,13 +33,12 @@ from systems.signals import (
 )
 
 # Internal state layout (discrete group 2).
-_I_ABORT_PREV = 0  # abort input at the previous tick (rising-edge detection)
-_I_RESUME_REF = 1  # command resume counter when the latch was set
-_I_T_LATCH = 2  # time the latch was set (s)
-_I_P_HOLD = slice(3, 6)  # measured blade-tip position at the latch, W (m)
-_I_MODE = 6  # normal mode held while latched
-_I_F_N = 7  # normal-force set point held while latched (N)
-_INTERNAL_SIZE = 8
+_I_RESUME_REF = 0  # command resume counter when the latch was set
+_I_T_LATCH = 1  # time the latch was set (s)
+_I_P_HOLD = slice(2, 5)  # measured blade-tip position at the latch, W (m)
+_I_MODE = 5  # normal mode held while latched
+_I_F_N = 6  # normal-force set point held while latched (N)
+_INTERNAL_SIZE = 7
 
 
 class MotionGate(LeafSystem):
@@ -68,7 +67,7 @@ class MotionGate(LeafSystem):
     Behaviour, evaluated at each tick of a periodic discrete update:
 
     - Armed: ``command_gated`` = ``command_delayed``.
-    - On a rising edge of ``abort`` it latches: the blade-tip set point becomes the measured
+    - While ``abort`` is set it latches: the blade-tip set point becomes the measured
       tip position at that tick with zero velocity, and the normal mode and force set point
       are frozen at the command's values at that tick (see ``keep_force_mode``). The
       command's resume counter at that tick is remembered.
@@ -77,14 +76,14 @@ class MotionGate(LeafSystem):
       matching velocity feed-forward, then stays.
     - It re-arms only when the command's resume counter exceeds the remembered value: a
       resume sent by the ground and received through the uplink. Abort clearing alone does
-      not re-arm it. After re-arming it needs a new rising edge of ``abort`` to latch again,
-      so the monitor's abort should be cleared by the same resume (its reset input); a
-      monitor abort that stays set after a ground resume is treated as overridden.
+      not re-arm it. A resume re-arms it only if the abort is clear by then: the monitor's
+      abort is cleared by the same resume (its reset input, one plant step before the gate's
+      tick), and a monitor that still (or again) aborts keeps the gate latched.
 
     Rate: the update runs at ``period`` (default 0.01 s, the monitor's and the command's
     rate) with ``offset`` (default 0.001 s) rather than at 1 kHz. The abort changes only at
     the monitor's 100 Hz ticks and the command only at the packet ticks, so a 1 kHz update
-    would cost a Python callback per plant step (10–30 µs each, see docs/drake-style.md)
+    would cost a Python callback per plant step (10–30 µs each, see ../shared/docs/drake-style.md)
     for nothing. The 1 ms offset puts the gate's tick just after the monitor's (which is
     at k·0.01 s): a gate tick coincident with the monitor's would read the pre-update abort
     and add a full period. With the offset the gated command changes 1 ms after the
@@ -138,7 +137,7 @@ class MotionGate(LeafSystem):
         self._backoff = float(backoff)
         self._backoff_speed = float(backoff_speed)
         self._keep_force_mode = bool(keep_force_mode)
-        # Back-off direction as plain floats (per-tick maths, see docs/drake-style.md).
+        # Back-off direction as plain floats (per-tick maths, see ../shared/docs/drake-style.md).
         u = seam.u_W if seam is not None else (1.0, 0.0, 0.0)
         self._u = (float(u[0]), float(u[1]), float(u[2]))
 
@@ -186,11 +185,13 @@ class MotionGate(LeafSystem):
         latched = context.get_discrete_state(self._latched_index).GetAtIndex(0) > 0.5
         resume = cmd[CMD_RESUME]
 
-        # Re-arm first, then look for a rising edge: a resume and a new abort in the same
-        # tick must end latched (the newer event wins).
+        # Re-arm first, then latch on the abort's level, not its edge: after a ground resume
+        # the monitor (reset by the same resume, one plant step earlier) may be aborting
+        # again at once, e.g. a sensor that keeps reporting NaN. An edge-triggered gate would
+        # miss that 1 -> 1 and cut on unprotected; a set abort always wins.
         if latched and resume > x[_I_RESUME_REF] + 0.5:
             latched = False
-        if not latched and abort and not x[_I_ABORT_PREV] > 0.5:
+        if not latched and abort:
             latched = True
             p = self._p_in.Eval(context).tolist()
             x[_I_RESUME_REF] = resume
@@ -202,7 +203,6 @@ class MotionGate(LeafSystem):
             else:
                 x[_I_MODE] = NORMAL_MODE_POSITION
                 x[_I_F_N] = 0.0
-        x[_I_ABORT_PREV] = 1.0 if abort else 0.0
 
         out = self._hold_command(t, x, resume) if latched else cmd
         discrete_state.get_mutable_vector(self._cmd_index).SetFromVector(out)

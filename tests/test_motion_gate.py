@@ -168,15 +168,25 @@ def test_resumes_only_on_a_resume_counter_increment() -> None:
     np.testing.assert_array_equal(out, _command(s=0.06, resume=3.0))
 
 
-def test_rearmed_gate_latches_again_on_a_new_abort() -> None:
+def test_a_resume_does_not_rearm_while_the_abort_is_still_set() -> None:
+    # E.g. the force sensor keeps failing: the monitor is reset by the resume but aborts
+    # again (FAULT) at its next sample. The gate must stay latched, not cut on unprotected.
     rig = _Rig(MotionGate())
     rig.set(abort=1.0)
     rig.at(0.0205)
     rig.set(command=_command(resume=1.0))  # resume while the abort is still set
     out, latched = rig.at(0.0505)
-    assert not latched  # the ground's resume overrides a still-set abort
-    rig.set(abort=0.0)
-    rig.at(0.0805)
+    assert latched
+    _assert_hold(out, P_MEAS)
+
+
+def test_rearmed_gate_latches_again_on_a_new_abort() -> None:
+    rig = _Rig(MotionGate())
+    rig.set(abort=1.0)
+    rig.at(0.0205)
+    rig.set(abort=0.0, command=_command(resume=1.0))  # the monitor was reset: re-arm
+    out, latched = rig.at(0.0505)
+    assert not latched
     p2 = P_MEAS + np.array([0.0, 0.01, 0.0])
     rig.set(abort=1.0, p=p2)
     out, latched = rig.at(0.0905)
@@ -185,7 +195,7 @@ def test_rearmed_gate_latches_again_on_a_new_abort() -> None:
     # The new latch remembers the new counter: resume=1 no longer re-arms it.
     out, latched = rig.at(0.3)
     assert latched
-    rig.set(command=_command(resume=2.0))
+    rig.set(abort=0.0, command=_command(resume=2.0))
     _, latched = rig.at(0.32)
     assert not latched
 
