@@ -26,7 +26,23 @@ MONITOR_COLUMNS = ("condition", "abort", "f_t", "f_n", "f_t_hat", "residual", "m
                    "fc_hat", "slope", "updated", "reason", "speed")
 EXTRA_COLUMNS = ("truth_kind", "truth_mechanism", "cut_progress", "gate_latched",
                  "operator_phase", "uplink_outage")
-COLUMNS = ("t",) + TIP_COLUMNS + TRUE_FORCE_COLUMNS + MONITOR_COLUMNS + EXTRA_COLUMNS
+# `t` is the time of the monitor sample a row holds (what the monitor's step was given);
+# `t_log` is when the row was logged (the plant-side columns' time): the logger publishes
+# before the monitor's next update, so t_log - t is one monitor period less its offset.
+COLUMNS = (("t",) + TIP_COLUMNS + TRUE_FORCE_COLUMNS + MONITOR_COLUMNS + EXTRA_COLUMNS
+           + ("t_log",))
+# The logger's vector: tip, true force, the monitor's output (MONITOR_COLUMNS then its sample
+# time), extras.
+_LOGGED_T_SAMPLE = len(TIP_COLUMNS) + len(TRUE_FORCE_COLUMNS) + len(MONITOR_COLUMNS)
+
+
+def rows_from_logger(sample_times: np.ndarray, data: np.ndarray) -> np.ndarray:
+    """Rows of COLUMNS from a logger's (times, data columns); rows logged before the
+    monitor's first sample (no sample time yet) are dropped."""
+    t_sample = data[_LOGGED_T_SAMPLE]
+    keep = ~np.isnan(t_sample)
+    rest = np.delete(data, _LOGGED_T_SAMPLE, axis=0)
+    return np.vstack((t_sample, rest, sample_times))[:, keep].T
 INTEGER_COLUMNS = frozenset({"condition", "abort", "updated", "reason", "truth_kind",
                              "truth_mechanism", "gate_latched", "operator_phase",
                              "uplink_outage"})
@@ -75,6 +91,12 @@ def runs(t: np.ndarray, codes: np.ndarray) -> list[tuple[int, float, float]]:
     return out
 
 
+def plant_time(log: dict[str, np.ndarray]) -> np.ndarray:
+    """Times of the plant-side columns (tip motion, true force, truth): `t_log` when the
+    log has it (logs of mlicut simulate), else `t`."""
+    return log["t_log"] if "t_log" in log else log["t"]
+
+
 def labels_from_truth(t: np.ndarray, truth_kind: np.ndarray) -> list[Label]:
     """The ground-truth anomalies of a run as scoring labels (the simulation's 'video')."""
     return [Label(ANOMALY_NAMES[k], start, end) for k, start, end in runs(t, truth_kind)]
@@ -108,7 +130,7 @@ def anomaly_outcomes(log: dict[str, np.ndarray], labels: Sequence[Label], *,
     """Per labeled anomaly: cutter travel along the seam (m) and peak true cutting force (N)
     from its onset over `horizon` s (long enough for the ground's stop to arrive), and when
     the blade stopped."""
-    t, s = log["t"], log["s"]
+    t, s = plant_time(log), log["s"]
     f_t_true = -log["f_x_true"]
     out = []
     for lab in labels:
@@ -132,15 +154,16 @@ def anomaly_outcomes(log: dict[str, np.ndarray], labels: Sequence[Label], *,
 
 def summarize(log: dict[str, np.ndarray], *, horizon: float) -> dict[str, Any]:
     """Labels, detections, score, abort timing and per-anomaly outcomes of one run."""
-    t = log["t"]
-    labels = labels_from_truth(t, log["truth_kind"])
+    t = log["t"]  # monitor sample times: conditions and aborts
+    t_plant = plant_time(log)  # when the plant-side columns (truth, motion) were sampled
+    labels = labels_from_truth(t_plant, log["truth_kind"])
     events = events_from_conditions(t, log["condition"].astype(int))
     sc = score(events, labels)
     abort_rises = np.flatnonzero(np.diff(np.concatenate(([0.0], log["abort"]))) > 0.5)
     aborts = []
     for i in abort_rises:
         t_abort = float(t[i])
-        stop = first_stop_after(t, log["s_dot"], t_abort)
+        stop = first_stop_after(t_plant, log["s_dot"], t_abort)
         aborts.append({"t": t_abort, "condition": int(log["condition"][i]),
                        "stopped_at": stop,
                        "stop_delay_s": None if stop is None else round(stop - t_abort, 4)})

@@ -18,7 +18,14 @@ from typing import Any
 
 import numpy as np
 
-from diagrams.run_log import COLUMNS, LogWriter, json_safe, read_log, summarize
+from diagrams.run_log import (
+    COLUMNS,
+    LogWriter,
+    json_safe,
+    read_log,
+    rows_from_logger,
+    summarize,
+)
 from diagrams.scenario import Scenario
 
 ProgressFn = Callable[[float, float, float], None]  # (simulated s, total s, wall s)
@@ -119,7 +126,7 @@ def run_cut(scenario: Scenario, out_dir: Path, *, monitor_enabled: bool = True,
             t = min(t + chunk, total)
             simulator.AdvanceTo(t)
             log = log_sink.FindMutableLog(root)
-            block = np.vstack((log.sample_times(), log.data())).T
+            block = rows_from_logger(log.sample_times(), log.data())
             log.Clear()
             writer.append(block)
             if progress is not None:

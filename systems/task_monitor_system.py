@@ -23,9 +23,10 @@ OUT_SLOPE = 8  # observability slope a of F_n = a·t + b (N/s)
 OUT_UPDATED = 9  # 1.0 when the estimator updated on this sample
 OUT_REASON = 10  # monitor.Reason code
 OUT_SPEED = 11  # cutter speed used (m/s)
-OUT_SIZE = 12
+OUT_T = 12  # time of the sample (s), the t given to the monitor's step; NaN before the first
+OUT_SIZE = 13
 OUT_NAMES = ("condition", "abort", "f_t", "f_n", "f_t_hat", "residual", "mu_hat", "fc_hat",
-             "slope", "updated", "reason", "speed")
+             "slope", "updated", "reason", "speed", "t")
 
 # Layout of the optional `params_override` input (the live tuning sliders).
 TUNABLE = ("obstruction_threshold", "tearing_threshold", "sliding_threshold",
@@ -53,9 +54,9 @@ class TaskMonitorSystem(LeafSystem):
     - cutter_wrench_measured: 3, force on the blade measured by the F/T sensor, expressed
       in the blade-tip frame T (N). F_t = -f_x (along the cut, + opposing motion),
       F_n = +f_z (+ compression, - tension).
-    - cutter_speed: 1 or more; the first entry is the blade speed along the cut (m/s); its
-      absolute value is compared with the motion threshold.
-    - in_contact: 1, contact flag (> 0.5 = in contact). Unconnected: |F_n| > contact
+    - cutter_speed: 1, the blade speed along the cut (m/s); its absolute value is compared
+      with the motion threshold.
+    - in_contact: 1, contact flag (> 0.5 = in contact). Unconnected: |F_n| >= contact
       threshold decides.
     - reset_count: 1, a counter from the ground (the resume counter of the uplink); each
       increase clears the latched abort.
@@ -91,6 +92,7 @@ class TaskMonitorSystem(LeafSystem):
         initial = np.zeros(OUT_SIZE)
         initial[OUT_MU] = params.mu0
         initial[OUT_FC] = params.fc0
+        initial[OUT_T] = np.nan
         self._out_index = self.DeclareDiscreteState(initial)
         self._abort_index = self.DeclareDiscreteState(1)
         self._condition_index = self.DeclareDiscreteState(1)
@@ -151,10 +153,11 @@ class TaskMonitorSystem(LeafSystem):
         if self._contact_port.HasValue(context):
             in_contact = bool(self._contact_port.Eval(context)[0] > 0.5)
         f_t, f_n = -float(f[0]), float(f[2])
-        out = monitor.step(context.get_time(), f_t, f_n, speed, in_contact)
+        t = context.get_time()
+        out = monitor.step(t, f_t, f_n, speed, in_contact)
         values = (float(out.condition), 1.0 if out.abort else 0.0, f_t, f_n, out.f_t_hat,
                   out.residual, out.mu_hat, out.fc_hat, out.slope,
-                  1.0 if out.updated else 0.0, float(out.reason), speed)
+                  1.0 if out.updated else 0.0, float(out.reason), speed, t)
         state.get_mutable_discrete_state(self._out_index).set_value(values)
         state.get_mutable_discrete_state(self._abort_index).set_value([values[OUT_ABORT]])
         state.get_mutable_discrete_state(self._condition_index).set_value(

@@ -48,9 +48,11 @@ def test_log_layout_and_files(monitored):
     assert tuple(monitored.log) == COLUMNS
     for name in ("log.csv", "summary.json", "report.png", "diagram.dot"):
         assert (monitored.out_dir / name).stat().st_size > 0, name
-    t = monitored.log["t"]
-    assert t[-1] == pytest.approx(32.0, abs=0.011)
+    t, t_log = monitored.log["t"], monitored.log["t_log"]
+    assert t_log[-1] == pytest.approx(32.0, abs=1e-9)
     assert np.allclose(np.diff(t), 0.01)
+    # Each row holds the monitor's sample at t, logged before its next sample.
+    assert t[0] == pytest.approx(0.001) and np.all((t_log - t > 0) & (t_log - t < 0.01))
 
 
 def test_detects_each_anomaly_and_aborts(monitored):
@@ -82,15 +84,12 @@ def test_ground_resume_rearms_and_the_cut_continues(monitored):
 
 
 def test_replaying_the_log_reproduces_the_onboard_monitor(monitored):
-    """The log's t, f_t, f_n, speed are the monitor's inputs: replaying them gives the
-    on-board conditions and estimates exactly (resets from the ground clear only the
-    abort latch, so they do not change either)."""
+    """The log's t, f_t, f_n, speed are exactly the monitor's inputs: replaying them gives
+    the on-board outputs bit for bit (resets from the ground clear only the abort latch)."""
     log = monitored.log
     run = run_monitor(MonitorParams(), log["t"], log["f_t"], log["f_n"], log["speed"])
-    # Row 0 is logged before the monitor's first sample.
-    np.testing.assert_array_equal(run.condition[1:], log["condition"][1:])
-    np.testing.assert_array_equal(run.mu_hat[1:], log["mu_hat"][1:])
-    np.testing.assert_array_equal(run.fc_hat[1:], log["fc_hat"][1:])
+    for name in ("condition", "reason", "mu_hat", "fc_hat", "f_t_hat", "residual", "slope"):
+        np.testing.assert_array_equal(getattr(run, name), log[name], err_msg=name)
 
 
 def test_same_seed_gives_identical_logs(tmp_path: Path):
