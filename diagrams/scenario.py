@@ -154,6 +154,8 @@ def load_scenario(name_or_path: str | Path = "default") -> Scenario:
             data = tomllib.load(f)
     except tomllib.TOMLDecodeError as e:
         raise InputError(f"not valid TOML: {e}", path=path) from None
+    except UnicodeDecodeError:
+        raise InputError("not UTF-8 text (TOML files must be UTF-8)", path=path) from None
     return scenario_from_dict(data, source=str(path))
 
 

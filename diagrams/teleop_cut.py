@@ -40,8 +40,9 @@ from pydrake.systems.primitives import (
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
 from diagrams.scenario import Scenario
-from diagrams.scene import SceneHandles, add_arm_and_cutter, add_scene
+from diagrams.scene import SceneHandles, add_arm_and_cutter, add_scene, load_scene_spec
 from monitor import MonitorParams
+from monitor.errors import InputError
 from systems.force_sensor import ForceSensor
 from systems.ground_task_model import GroundTaskModel
 from systems.hybrid_force_controller import HybridForceController
@@ -133,9 +134,10 @@ def cut_plan(scenario: Scenario, seam: Seam, p_W_start) -> CutPlan:
 
 
 def contact_anomalies(scenario: Scenario) -> list[AnomalySpec]:
-    """The scenario's anomaly schedule in the contact plant's terms."""
+    """The scenario's anomaly schedule in the contact plant's terms; a value the contact
+    plant refuses is an InputError naming the scenario file and the anomaly."""
     out = []
-    for a in scenario.anomalies:
+    for i, a in enumerate(scenario.anomalies, start=1):
         kw: dict[str, Any] = {"kind": a.kind, "duration": a.duration, "onset": a.onset,
                               "ramp": a.ramp}
         if a.start is not None:
@@ -144,8 +146,33 @@ def contact_anomalies(scenario: Scenario) -> list[AnomalySpec]:
             kw["at_s"] = a.at
         if a.magnitude is not None:
             kw["magnitude"] = a.magnitude
-        out.append(AnomalySpec(**kw))
+        try:
+            out.append(AnomalySpec(**kw))
+        except ValueError as e:
+            raise InputError(str(e), path=scenario.source, field=f"anomaly[{i}]") from None
     return out
+
+
+def contact_material(scenario: Scenario) -> MaterialParams:
+    """The scenario's [material] in the contact plant's terms (InputError if refused)."""
+    m = scenario.material
+    try:
+        return MaterialParams(mu_k_mean=m.mu, mu_k_amplitude=m.mu_variation, F_c_mean=m.fc,
+                              F_c_amplitude=m.fc_variation,
+                              correlation_length=m.correlation_length)
+    except ValueError as e:
+        raise InputError(str(e), path=scenario.source, field="material") from None
+
+
+def check_scenario(scenario: Scenario) -> None:
+    """Everything the builder would refuse in `scenario`, as one-line InputErrors, before
+    any Drake system is built."""
+    contact_material(scenario)
+    contact_anomalies(scenario)
+    seams = load_scene_spec().seams
+    if scenario.cut.seam not in seams:
+        raise InputError(f"unknown seam {scenario.cut.seam!r} (scene has "
+                         f"{', '.join(seams)})", path=scenario.source, field="cut.seam")
 
 
 def _selector(rows: int, cols: int, pairs: list[tuple[int, int]]) -> np.ndarray:
@@ -206,12 +233,7 @@ def make_teleop_cut(*, scenario: Scenario, monitor_enabled: bool = True, meshcat
     # geometry): Drake's own contact would fight the compliant MLI surface.
     assert plant.num_collision_geometries() == 0
 
-    if scenario.cut.seam not in scene.spec.seams:
-        from monitor.errors import InputError
-
-        raise InputError(f"unknown seam {scenario.cut.seam!r} (scene has "
-                         f"{', '.join(scene.spec.seams)})", path=scenario.source,
-                         field="cut.seam")
+    check_scenario(scenario)
     seam = scene.seam(scenario.cut.seam)
     q0 = scene.solve_seam_point(seam, scenario.cut.start, height=APPROACH_HEIGHT,
                                 q_seed=scene.q0)
@@ -266,14 +288,11 @@ def make_teleop_cut(*, scenario: Scenario, monitor_enabled: bool = True, meshcat
     builder.Connect(plant.get_state_output_port(scene.wam), controller.get_input_port(0))
     builder.Connect(controller.get_output_port(0), plant.get_actuation_input_port(scene.wam))
 
-    material = scenario.material
     contact = builder.AddNamedSystem("mli_contact_plant", MliContactPlant(
         plant=plant, cutter_body_index=scene.cutter_body.index(), p_BT=scene.p_BT,
         R_BT=scene.R_BT, seam=seam, strategy=scenario.cut.strategy,
-        material=MaterialParams(mu_k_mean=material.mu, mu_k_amplitude=material.mu_variation,
-                                F_c_mean=material.fc, F_c_amplitude=material.fc_variation,
-                                correlation_length=material.correlation_length),
-        anomalies=contact_anomalies(scenario), seed=seed, period=PLANT_STEP))
+        material=contact_material(scenario), anomalies=contact_anomalies(scenario),
+        seed=seed, period=PLANT_STEP))
     builder.Connect(plant.get_state_output_port(), contact.get_plant_state_input_port())
     builder.Connect(contact.get_externally_applied_forces_output_port(),
                     plant.get_applied_spatial_force_input_port())

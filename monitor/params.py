@@ -176,6 +176,8 @@ class MonitorParams:
             raise InputError(f"cannot read parameter file: {e.strerror}", path=path) from None
         except tomllib.TOMLDecodeError as e:
             raise InputError(f"invalid TOML: {e}", path=path) from None
+        except UnicodeDecodeError:
+            raise InputError("not UTF-8 text (TOML files must be UTF-8)", path=path) from None
         if table is not None:
             if not isinstance(data.get(table), dict):
                 raise InputError(f"no [{table}] table", path=path)

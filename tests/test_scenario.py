@@ -91,3 +91,53 @@ def test_cli_bad_scenario_exits_2_with_one_line(tmp_path: Path):
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "cut.speeed" in lines[0] and str(path) in lines[0], proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+PHYSICS_BAD = [
+    ("[[anomaly]]\nkind = 'tearing'\nat = 0.05\nmagnitude = 1.5\n", "'anomaly[1]'"),
+    ("[[anomaly]]\nkind = 'bunching'\nat = 0.05\nonset = 'gradual'\n", "'anomaly[1]'"),
+    ("[material]\nmu = 0.3\nmu_variation = 0.5\n", "'material'"),
+    ("[cut]\nseam = 'bottom'\n", "'cut.seam': unknown seam"),
+]
+
+
+@pytest.mark.parametrize(("text", "message"), PHYSICS_BAD)
+def test_values_the_contact_plant_refuses_are_one_line_errors(tmp_path: Path, text, message):
+    from diagrams.teleop_cut import check_scenario
+
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(InputError) as err:
+        check_scenario(load_scenario(path))
+    msg = str(err.value)
+    assert msg.startswith(str(path)) and message in msg and "\n" not in msg, msg
+
+
+def test_cli_physics_error_and_non_utf8_exit_2(tmp_path: Path):
+    bad = tmp_path / "tear.toml"
+    bad.write_text("[[anomaly]]\nkind = 'tearing'\nat = 0.05\nmagnitude = 1.5\n")
+    latin = tmp_path / "latin.toml"
+    latin.write_bytes("[scenario]\nname = 'caf\xe9'\n".encode("latin-1"))
+    for path, needle in ((bad, "anomaly[1]"), (latin, "UTF-8")):
+        proc = subprocess.run([sys.executable, "-m", "diagrams.cli", "simulate", "--scenario",
+                               str(path), "--out", str(tmp_path / "run")],
+                              capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 2, proc.stderr
+        assert len(proc.stderr.strip().splitlines()) == 1 and needle in proc.stderr
+    assert not (tmp_path / "run").exists()  # nothing half-built
+
+
+def test_params_file_overrides_only_the_keys_it_sets(tmp_path: Path):
+    import argparse
+
+    from diagrams.commands.simulate import add_arguments, resolve_scenario
+
+    sc = tmp_path / "sc.toml"
+    sc.write_text("[monitor]\nobstruction_threshold = 2.5\nwindow = 90\n")
+    params = tmp_path / "p.toml"
+    params.write_text("window = 150\n")
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    args = parser.parse_args(["--scenario", str(sc), "--params", str(params)])
+    scenario = resolve_scenario(args)
+    assert scenario.monitor == {"obstruction_threshold": 2.5, "window": 150}

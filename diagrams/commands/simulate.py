@@ -6,6 +6,7 @@ import argparse
 import json
 import sys
 import time
+import tomllib
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -45,13 +46,22 @@ def resolve_scenario(args: argparse.Namespace):
             raise InputError("must be > 0", field="--duration")
         scenario = scenario.with_duration(args.duration)
     if args.seed is not None:
+        if args.seed < 0:
+            raise InputError(f"must be >= 0, got {args.seed}", field="--seed")
         scenario = replace(scenario, seed=args.seed)
     overrides = dict(scenario.monitor)
     if args.params is not None:
-        overrides.update(MonitorParams.from_toml(args.params).to_dict())
+        # Only the keys the file sets: the scenario's own [monitor] values stay otherwise.
+        MonitorParams.from_toml(args.params)  # validates (one-line errors)
+        with Path(args.params).open("rb") as f:
+            overrides.update(tomllib.load(f))
     if args.estimator is not None:
         overrides["estimator"] = args.estimator
-    return replace(scenario, monitor=overrides)
+    scenario = replace(scenario, monitor=overrides)
+    from diagrams.teleop_cut import check_scenario
+
+    check_scenario(scenario)
+    return scenario
 
 
 def default_out_dir(name: str) -> Path:
