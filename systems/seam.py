@@ -2,7 +2,7 @@
 
 Not a LeafSystem: a small value type shared by the contact plant, the controller, the
 operator and the scene loader. Per-tick code calls `coords` and `point`, so they use plain
-floats (numpy on 3-vectors costs more than the maths here; see docs/drake-style.md).
+floats (numpy on 3-vectors costs more than the maths here; see ../shared/docs/drake-style.md).
 
 Frames: the seam frame S has its origin at the seam start on the MLI top surface,
 +x along the seam (start -> end, the cutting direction), +z the outward surface normal,
