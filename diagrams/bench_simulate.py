@@ -61,13 +61,18 @@ def run(args: argparse.Namespace) -> int:
     from diagrams.scenario import load_scenario
     from diagrams.simulate import run_cut
 
+    from diagrams.teleop_cut import PLANT_STEP
+    from monitor.errors import InputError
+
     scenario = load_scenario(args.scenario)
     if args.duration is not None:
+        if not args.duration > 0:
+            raise InputError(f"must be > 0, got {args.duration}", field="--duration")
         scenario = scenario.with_duration(args.duration)
     with tempfile.TemporaryDirectory() as tmp:
         result = run_cut(scenario, Path(tmp) / "run", record=args.record)
     full = result.summary["real_time_factor"]
-    floor = floor_rtf(scenario.duration, time_step=0.001)
+    floor = floor_rtf(scenario.duration, time_step=PLANT_STEP)
     figures = {
         "scenario": scenario.name,
         "simulated_s": scenario.duration,

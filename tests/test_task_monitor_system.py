@@ -151,3 +151,29 @@ def test_bad_sensor_sample_is_fault_not_crash(bad):
     out = system.get_monitor_output_port().Eval(context)
     assert out[OUT_CONDITION] == Condition.FAULT
     assert system.get_abort_output_port().Eval(context)[0] == 1.0
+
+
+def test_two_contexts_interleaved_equal_their_solo_runs():
+    system = TaskMonitorSystem(MonitorParams(window=5, observability_threshold=0.0),
+                               period=PERIOD)
+
+    def make(f_t):
+        ctx = system.CreateDefaultContext()
+        system.get_cutter_wrench_measured_input_port().FixValue(ctx, [-f_t, 0.0, 3.0])
+        system.get_cutter_speed_input_port().FixValue(ctx, [0.005])
+        return ctx, Simulator(system, ctx)
+
+    def out(ctx):
+        return system.get_monitor_output_port().Eval(ctx).copy()
+
+    (a, sim_a), (b, sim_b) = make(9.0), make(5.7)  # a: bunching; b: normal, updating
+    for k in range(1, 21):  # interleave the two runs sample by sample
+        sim_a.AdvanceTo(k * PERIOD)
+        sim_b.AdvanceTo(k * PERIOD)
+    (a_solo, sim), (b_solo, sim2) = make(9.0), make(5.7)
+    sim.AdvanceTo(20 * PERIOD)
+    sim2.AdvanceTo(20 * PERIOD)
+    np.testing.assert_array_equal(out(a), out(a_solo))
+    np.testing.assert_array_equal(out(b), out(b_solo))
+    assert out(a)[OUT_ABORT] == 1.0 and out(b)[OUT_ABORT] == 0.0
+    assert out(b)[OUT_REASON] == Reason.UPDATED
