@@ -60,7 +60,6 @@ def floor_rtf(duration: float, time_step: float) -> float:
 def run(args: argparse.Namespace) -> int:
     from diagrams.scenario import load_scenario
     from diagrams.simulate import run_cut
-
     from diagrams.teleop_cut import PLANT_STEP
     from monitor.errors import InputError
 
