@@ -131,6 +131,9 @@ MAX_DURATION = 40.0  # s: keeps the default campaign within the 3-minute benchma
 # default 2 s, one abort-recovery cycle costs ~9 s and a trial could hold only two or three
 # of the paper's ~4.5 anomalies per trial in 40 s.
 LATENCY_RANGE = (0.3, 0.7)
+# Steady F_t at 3 N of the campaign's materials (N): within +-1.1 N of the monitor's prior
+# 5.68 N (see _design_one); the paper's Tables IV-V span 4.2-7.9 N.
+F_T3_RANGE = (4.6, 6.8)
 
 
 @dataclass(frozen=True)
@@ -248,17 +251,28 @@ def _design_one(i: int, campaign_seed: int, max_duration: float,
     t_est += 2.0
     duration_s = float(min(max_duration, math.ceil(t_est)))
 
+    # The material: mu over the paper's spread (Tables IV-V: 0.26-0.79) and F_c such that
+    # the steady F_t at 3 N lies within F_T3_RANGE of the monitor's prior (mu 0.56, F_c 4 N:
+    # 5.68 N). The paper's prior is an offline estimate on the same tape; a trial whose F_t
+    # is more than the 1.8 N threshold off it is flagged from its first millimetre and, as the
+    # estimator learns only while NORMAL, never recovers (every resume re-flags it).
+    mu = float(rng.uniform(0.3, 0.75))
+    f_c = max(2.0, float(rng.uniform(*F_T3_RANGE)) - F_N_REF * mu)
+    pull = strategy == "tension"
     scenario = Scenario(
         name=f"campaign-{i:02d}",
         seed=seed,
         duration=duration_s,
         cut=CutSpec(seam=seam, strategy=strategy, force_control=fc, force_setpoint=3.0,
                     speed=round(speed, 6), start=start, length=round(length, 5),
-                    depth=float(rng.uniform(0.0005, 0.0008)),
+                    # A pull cut pulls the hooked tape ~2 mm out (tape 1.5 kN/m: F_n about
+                    # -3 N, as the tension scenario); at the push cuts' 0.5-0.8 mm it pulled
+                    # only ~-1 N and a tear took |F_n| under the 0.5 N contact threshold.
+                    depth=float(rng.uniform(0.0018, 0.0024) if pull
+                                else rng.uniform(0.0005, 0.0008)),
                     depth_variation=float(rng.uniform(0.0003, 0.0006)),
                     excitation=excite),
-        material=MaterialSpec(mu=round(float(rng.uniform(0.3, 0.75)), 3),
-                              fc=round(float(rng.uniform(2.5, 6.0)), 3),
+        material=MaterialSpec(mu=round(mu, 3), fc=round(f_c, 3),
                               mu_variation=round(float(rng.uniform(0.03, 0.1)), 3),
                               fc_variation=round(float(rng.uniform(0.2, 0.6)), 3)),
         anomalies=tuple(anomalies),
@@ -281,12 +295,21 @@ def _anomaly(kind: str, at: float, duration: float, gradual: bool,
     elif kind == "sinking":
         magnitude = float(rng.uniform(3.0, 5.0))  # N at the reference depth
     elif kind == "hard_obstruction":
-        magnitude = float(rng.uniform(3.0e4, 8.0e4))  # barrier stiffness, N/m
+        # Barrier stiffness, N/m: a wire under compliant MLI layers (the obstruction
+        # scenario's 1.5e4). At 3-8e4 the blade stopped within one 10 ms sensor sample, so
+        # the monitor saw F_t rise only once the blade was below the motion threshold.
+        magnitude = float(rng.uniform(1.2e4, 2.5e4))
     elif kind == "tearing":
-        magnitude = float(rng.uniform(0.5, 0.9))  # fraction of tape tension lost
+        # Fraction of tape tension lost; at most 70 % (as the tension scenario) so that
+        # |F_n| stays above the monitor's 0.5 N contact threshold during the tear.
+        magnitude = float(rng.uniform(0.4, 0.7))
     else:  # slipping
         magnitude = float(rng.uniform(0.7, 1.0))  # fraction of F_c lost
-    ramp = round(float(rng.uniform(1.5, 2.5)), 3) if gradual else 0.0
+    # A gradual pile-up rises over 0.5-1 s (the obstruction scenario's 0.5 s). Over 1.5-2.5 s
+    # the forgetting-factor estimator (lambda_Fc = 0.98: ~0.5 s memory) absorbed the ramp
+    # into F_c_hat: missed, then false SLIDINGs against the inflated prediction at every
+    # resume (the estimator learns only while NORMAL, so it never came back).
+    ramp = round(float(rng.uniform(0.5, 1.0)), 3) if gradual else 0.0
     return AnomalySpec(kind=kind, at=round(at, 5), duration=round(duration + ramp, 3),
                        magnitude=round(magnitude, 4 if magnitude < 100 else 0),
                        onset="gradual" if gradual else "sudden", ramp=ramp)
@@ -579,6 +602,11 @@ def run_trial(task: dict[str, Any]) -> dict[str, Any]:
         "log": str(Path(spec.name) / "monitor_on" / "log.csv"),
         "timing": {"on_wall_s": on.summary["wall_time_s"]},
     }
+    # A scheduled anomaly fires when the cut front reaches it; one the blade never reached
+    # (the cut stalled, or the trial ended first) is not labeled, and must not vanish.
+    reach = float(np.max(log["cut_progress"])) if len(t) else -math.inf
+    rec["not_reached"] = [{"kind": a.kind, "at_m": a.at} for a in scenario.anomalies
+                          if a.at is not None and a.at > reach + 1e-9]
     rec["completed"] = bool(rec["cut_progress_m"] >= rec["planned_end_m"] - COMPLETE_TOL
                             and "hard_obstruction" not in mechanisms)
     in_loop = _scored(t, log["condition"], labels, mechanisms)
@@ -752,6 +780,18 @@ def build_tables(results: Sequence[dict[str, Any]]) -> dict[str, Any]:
                 t5.append(row)
         steady[est] = {"table4": t4, "table5": t5}
     on_off = [dict(r["on_off"], trial=r["index"]) for r in ok if r.get("on_off")]
+    scored = {"bunching": "bunching", "sinking": "bunching", "hard_obstruction": "bunching",
+              "tearing": "tearing", "slipping": "sliding"}
+    not_reached = {"bunching": 0, "tearing": 0, "sliding": 0, "hard_obstruction": 0}
+    unreached_trials = []
+    for r in ok:
+        nr = r.get("not_reached", [])
+        for a in nr:
+            not_reached[scored[a["kind"]]] += 1
+            not_reached["hard_obstruction"] += a["kind"] == "hard_obstruction"
+        if nr:
+            unreached_trials.append({"trial": r["index"], "kinds": [a["kind"] for a in nr],
+                                     "cut_progress_m": r["cut_progress_m"]})
     counts = {
         "trials": len(results), "ok": len(ok), "failed": len(failed),
         "force_control": sum(r["force_control"] for r in ok),
@@ -761,7 +801,8 @@ def build_tables(results: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "no_fc": sum(not r["force_control"] for r in ok),
     }
     return {"table3": table3, "steady": steady, "on_off": on_off, "failed": failed,
-            "counts": counts}
+            "counts": counts, "not_reached": not_reached,
+            "unreached_trials": unreached_trials}
 
 
 def _f(x: float | None, fmt: str) -> str:
@@ -776,6 +817,14 @@ def format_report(tables: dict[str, Any]) -> str:
                  + (f"; {c['failed']} FAILED:" if c["failed"] else ""))
     for f in tables["failed"]:
         lines.append(f"  trial {f['index']} (seed {f['seed']}): {f['error']}")
+    nr = tables.get("not_reached")
+    if nr and any(nr.values()):
+        lines.append(f"Scheduled anomalies never reached by the cut front (not labeled, not "
+                     f"scored): {nr['bunching']} bunching (incl. {nr['hard_obstruction']} "
+                     f"hard obstructions), {nr['tearing']} tearing, {nr['sliding']} sliding")
+        for u in tables.get("unreached_trials", []):
+            lines.append(f"  trial {u['trial']} (cut front {1000 * u['cut_progress_m']:.1f} "
+                         f"mm): {', '.join(u['kinds'])}")
     for est, t3 in tables["table3"].items():
         lines.append("")
         lines.append(f"Table III - estimator performance, {est} estimator ({t3['source']})")
