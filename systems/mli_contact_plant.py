@@ -139,7 +139,14 @@ class MaterialParams:
             away, well below a 1 mm/s motion threshold (a 2e4 N/m bristle crept 0.36 mm at
             over 1 mm/s, which reads as cutting motion with F_t far below μ_k|F_n| + F_c).
             1e5 N/m is the stiffest the one-tick force lag allows at 1 ms.
-        stick_damping: bristle damping while sticking (N·s/m).
+        stick_damping: bristle damping (N·s/m). The contact force lags the motion by one
+            tick, so this damping acts on a past velocity: stable only while
+            stick_damping·h/m stays well below 1, m the blade's mass along the seam (the
+            arm's own damping, the controller's kd_plane, adds to it). At 150 N·s/m the
+            blade chattered at ±25 mm/s wherever the WAM's mass along the seam is below
+            ≈ 0.15 kg (the right seam: every campaign trial there read as false SLIDING or
+            TEARING from the first millimetre); 80 is stable down to ≈ 0.1 kg, and the
+            arm's damping keeps the stuck bristle from ringing.
         normal_stiffness: MLI normal stiffness (N/m); soft: 3 N presses ≈ 1 mm.
         normal_damping: MLI normal damping (N·s/m).
         tape_stiffness: pull-back stiffness of the tape over the hooked blade, tension
@@ -168,7 +175,7 @@ class MaterialParams:
     static_ratio: float = 1.3
     stick_velocity: float = 1.0e-3
     stick_stiffness: float = 1.0e5
-    stick_damping: float = 150.0
+    stick_damping: float = 80.0
     normal_stiffness: float = 3.0e3
     normal_damping: float = 30.0
     tape_stiffness: float = 1.5e3

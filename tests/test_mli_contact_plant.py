@@ -78,13 +78,17 @@ def cutting_law(*, fn: float = 3.0, tension: bool = False, z_hold: float | None 
     return law
 
 
-def push_law(*, fx: float, fn: float = 3.0, t_push: float = 0.3, ramp: float = 0.5
-             ) -> Callable:
+def push_law(*, fx: float, fn: float = 3.0, t_push: float = 0.3, ramp: float = 0.5,
+             damping: float = 150.0) -> Callable:
     """Press with fn, then from t_push a force along the seam ramping up to fx over `ramp`
-    (quasi-static: a step would overshoot the bristle spring)."""
+    (quasi-static: a step would overshoot the bristle spring). Along the seam the push is
+    damped like the arm's (the hybrid controller's kd_plane, N·s/m): the bristle's own
+    damping is kept low enough for a light arm (see MaterialParams.stick_damping), so an
+    undamped 1.6 kg rig would ring on the stiff bristle."""
 
     def law(t, q, qd):
-        f = fx * min(1.0, (t - t_push) / ramp) if t >= t_push else -200.0 * qd[0]
+        f = (fx * min(1.0, (t - t_push) / ramp) - damping * qd[0] if t >= t_push
+             else -200.0 * qd[0])
         return [f, -400.0 * q[1] - 40.0 * qd[1], -fn - 10.0 * qd[2]]
 
     return law
@@ -382,7 +386,7 @@ def test_static_friction_holds_below_breakaway_and_releases_above():
     np.testing.assert_allclose(hold.Ft[w], 0.9 * breakaway, rtol=0.01)  # holds the push
 
     # Above breakaway: it breaks free and slides, resisted by the kinetic force.
-    go = simulate(push_law(fx=1.1 * breakaway), 1.0, seed=3)
+    go = simulate(push_law(fx=1.1 * breakaway, damping=0.0), 1.0, seed=3)  # slides freely
     assert go.tip[0][-1] - S0 > 0.005
     assert go.tip[3][-1] > 0.01
     assert go.Ft[-1] == pytest.approx(go.predicted()[-1], abs=0.02)
@@ -643,3 +647,15 @@ def test_math_sanity_of_helpers():
     # The rig's seam: coordinates are world coordinates.
     assert SEAM.coords((0.1, 0.02, -0.001)) == pytest.approx((0.1, 0.02, -0.001))
     assert math.isclose(SEAM.length, 0.3)
+
+
+def test_steady_cut_on_a_light_blade_does_not_chatter():
+    """The contact force lags the motion by one tick, so the bristle damping acts on a past
+    velocity, which is stable only while stick_damping·h/m stays well below 1 (m the
+    blade's mass along the seam). At 150 N·s/m a 0.12 kg blade (the WAM along the right
+    seam) chattered at ±50 mm/s with F_t swinging 9 N: the Task Monitor read false SLIDING
+    or TEARING from the first millimetre of every right-seam trial of the campaign."""
+    run = simulate(cutting_law(), 2.0, masses=(0.02, 0.02, 0.08))
+    steady = run.window(1.3, 2.0)
+    assert np.max(np.abs(run.tip[3][steady] - V_CUT)) < 0.1 * V_CUT
+    np.testing.assert_allclose(run.Ft[steady], run.predicted()[steady], atol=0.1)
