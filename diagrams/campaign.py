@@ -583,9 +583,18 @@ def run_trial(task: dict[str, Any]) -> dict[str, Any]:
     log = on.log
     t = log["t"]
     labels = labels_from_truth(t, log["truth_kind"])
-    mechanisms = [mech_name.get(int(log["truth_mechanism"][min(int(np.searchsorted(t, lab.start)),
-                                                                len(t) - 1)]), "unknown")
-                  for lab in labels]
+    # A label is a run of one scored kind, so two back-to-back bunching-type anomalies
+    # (a pile-up running into a wire) make one label: it is a hard obstruction if a wire is
+    # anywhere in it (else the hard obstruction would vanish from the count), else the
+    # mechanism at its start.
+    mech = log["truth_mechanism"].astype(int)
+    hard_code = MECHANISM_CODES["hard_obstruction"]
+    mechanisms = []
+    for lab in labels:
+        i0 = min(int(np.searchsorted(t, lab.start)), len(t) - 1)
+        i1 = max(i0 + 1, int(np.searchsorted(t, lab.end, side="right")))
+        mechanisms.append("hard_obstruction" if np.any(mech[i0:i1] == hard_code)
+                          else mech_name.get(int(mech[i0]), "unknown"))
     estimator = scenario.monitor.get("estimator", "paper")
     rec: dict[str, Any] = {
         "status": "ok", "index": spec.index, "seed": spec.seed, "name": spec.name,
