@@ -31,7 +31,8 @@ stopped sooner. The replay sees neither: it scores each set on motion shaped by 
 tuned set's figures are therefore estimates near set 0 and optimistic for sets far from it
 (a missed anomaly could only have grown); they are also fitted to these trials. Confirm a
 recommendation in the loop on a fresh campaign:
-``mlicut evaluate --seed 1 --params DIR/params.toml``.
+``mlicut evaluate --seed 1 --params DIR/params.toml --estimator EST`` (EST the set's own:
+evaluate's --estimator decides the estimator in the loop, not the file).
 
 Writes DIR/tune.csv (every set: parameters, per-kind counts, rates), DIR/tune.json (the
 summary), DIR/params.toml, DIR/tradeoff.png.
@@ -408,7 +409,10 @@ def run(args: argparse.Namespace) -> int:
     print(format_rows(s["pareto_front"][:15], "FP-FN trade-off (Pareto front):"))
     print("note: replayed on logs recorded with the campaign's own aborts in the loop, so "
           "figures for sets far from it are optimistic; confirm with\n"
-          f"  mlicut evaluate --seed {int(s['seed']) + 1} --params {out / 'params.toml'}")
+          f"  mlicut evaluate --seed {int(s['seed']) + 1} --params {out / 'params.toml'}"
+          # evaluate's --estimator (default paper) decides the estimator in the loop,
+          # whatever the file says: name the recommended set's own.
+          f" --estimator {s['recommended']['estimator']}")
     print(f"wrote {out}/ (tune.csv, tune.json, params.toml"
           + ("" if args.no_plot else ", tradeoff.png") + ")")
     return 0 if not s["failed"] else 1
