@@ -643,10 +643,12 @@ class ScriptedOperator(LeafSystem):
             return self._start_cutting(st, t, self._rest_s(st))
         if p == PHASE_STOPPED:
             s = self._rest_s(st)
+            # The cut front only grows (a reaction while returning stops behind it).
+            front = max(s, st.s_front)
             if plan.backoff > 0.0:
-                return rep(st, phase=PHASE_BACKING_OFF, t0=t, s0=s, s_front=s,
+                return rep(st, phase=PHASE_BACKING_OFF, t0=t, s0=s, s_front=front,
                            **self._start_move(plan.backoff, -plan.backoff_speed))
-            return rep(st, phase=PHASE_RESUMING, t0=t, resumed=False, s_front=s,
+            return rep(st, phase=PHASE_RESUMING, t0=t, resumed=False, s_front=front,
                        **self._hold_from(st, t))
         if p == PHASE_BACKING_OFF:
             return rep(st, phase=PHASE_RESUMING, t0=t, s0=st.s0 - plan.backoff, resumed=False,
@@ -672,12 +674,23 @@ class ScriptedOperator(LeafSystem):
             return self._start_cutting(st, t, st.s_front)
         return st
 
+    @staticmethod
+    def _can_react(st: OperatorState) -> bool:
+        """Whether a failure seen now is a new one the operator reacts to: while cutting or
+        paused, and also once the resume has been sent (holding before cutting, returning to
+        the cut front). An abort that rises after the resume is a new one: ignoring it as
+        "the same failure" left the robot held by its gate while the operator cut on blind
+        to the end of the plan (the gate re-arms only on a new resume)."""
+        p = st.phase
+        return (p in (PHASE_CUTTING, PHASE_PAUSED, PHASE_RETURNING)
+                or (p == PHASE_RESUMING and st.resumed))
+
     def _advance(self, st: OperatorState, t: float, tlm: list[float]) -> OperatorState:
         """Apply every phase change and reaction due at or before ``t``, in time order."""
         for _ in range(64):  # a bound, not a tuning: a tick crosses a handful of events
             t_end = self._end_time(st)
             t_react = st.react_due
-            if t_react <= t + _EPS and st.phase not in (PHASE_CUTTING, PHASE_PAUSED):
+            if t_react <= t + _EPS and not self._can_react(st):
                 st = dataclasses.replace(st, react_due=_INF)  # nothing to stop any more
                 t_react = _INF
             if min(t_end, t_react) > t + _EPS:
@@ -785,7 +798,7 @@ class ScriptedOperator(LeafSystem):
             changes.update(prev_abort=abort, prev_truth=truth)
         if seen:
             changes["t_seen"] = t
-            if st.phase in (PHASE_CUTTING, PHASE_PAUSED) and st.react_due == _INF:
+            if self._can_react(st) and st.react_due == _INF:
                 changes["react_due"] = t + self._plan.reaction_time
         if changes:
             st = dataclasses.replace(st, **changes)

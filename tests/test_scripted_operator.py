@@ -501,3 +501,33 @@ def test_pull_cut_touchdown_hooks_the_blade_under_the_tape(force_control: bool) 
         assert z[k] == pytest.approx(-depth, abs=1e-9)  # then up to the operator's height
         t_cut = (0.01 + 0.0005) / 0.01 + (0.0005 - depth) / 0.01
     assert log["t"][k] == pytest.approx(t_cut, abs=T + 1e-9)
+
+
+def test_an_abort_rising_after_the_resume_is_reacted_to_while_returning() -> None:
+    """The robot's gate re-armed on the resume and the monitor aborted again before the
+    operator was cutting (here during the resume hold): that is a new failure, and the gate
+    now holds the robot until a new resume. Ignored as "the same failure" (the reaction
+    sequence was not over), the operator cut on blind to the end of its plan while the robot
+    stood still (campaign seed 1, trial 9: 4 anomalies never reached)."""
+    plan = _reaction_plan()
+
+    def tlm(t: float) -> np.ndarray:
+        y = np.zeros(TLM_SIZE)
+        y[TLM_TRUTH] = ANOMALY_BUNCHING if t >= 3.0 - 1e-9 else 0  # seen on the video
+        if t >= 6.7 - 1e-9:  # resume at 6.5 s; the new abort shows at 6.7 s
+            y[TLM_ABORT] = 1.0
+            y[TLM_P] = SEAM.point(0.011)  # where the gate holds the robot
+        return y
+
+    op = ScriptedOperator(plan)
+    log = _run(op, 12.0, tlm)
+    st = op.operator_state(log["ctx"])
+    assert st.reactions == 2
+    assert st.t_reacted == pytest.approx(7.7)  # while returning to the cut front (7-8 s)
+    t, phase = log["t"], log["phase"]
+    assert phase[np.argmin(np.abs(t - 7.5))] == PHASE_RETURNING
+    assert phase[np.argmin(np.abs(t - 7.9))] == PHASE_STOPPED
+    # A new resume follows the second back-off (the gate re-arms on it), from where the
+    # gate holds the robot.
+    assert log["cmd"][-1][CMD_RESUME] == 2.0
+    assert st.s_front == pytest.approx(0.011, abs=1e-9)
