@@ -54,8 +54,10 @@ class TaskMonitorSystem(LeafSystem):
     - cutter_wrench_measured: 3, force on the blade measured by the F/T sensor, expressed
       in the blade-tip frame T (N). F_t = -f_x (along the cut, + opposing motion),
       F_n = +f_z (+ compression, - tension).
-    - cutter_speed: 1, the blade speed along the cut (m/s); its absolute value is compared
-      with the motion threshold.
+    - cutter_speed: 1, the blade velocity along the cut (m/s, + in the cutting direction).
+      Moving backwards (backing off) counts as not moving: the force model, with F_t
+      positive against the cut, describes cutting, and backing off over cut tape meets
+      friction only, which Table I would read as SLIDING.
     - in_contact: 1, contact flag (> 0.5 = in contact). Unconnected: |F_n| >= contact
       threshold decides.
     - reset_count: 1, a counter from the ground (the resume counter of the uplink); each
@@ -148,7 +150,8 @@ class TaskMonitorSystem(LeafSystem):
         if self._params_port.HasValue(context):
             self._apply_overrides(monitor, self._params_port.Eval(context))
         f = self._wrench_port.Eval(context)
-        speed = abs(float(self._speed_port.Eval(context)[0]))
+        v = float(self._speed_port.Eval(context)[0])
+        speed = 0.0 if v < 0.0 else v  # see the port documentation; NaN stays NaN: FAULT
         in_contact = None
         if self._contact_port.HasValue(context):
             in_contact = bool(self._contact_port.Eval(context)[0] > 0.5)

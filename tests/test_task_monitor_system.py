@@ -177,3 +177,18 @@ def test_two_contexts_interleaved_equal_their_solo_runs():
     np.testing.assert_array_equal(out(b), out(b_solo))
     assert out(a)[OUT_ABORT] == 1.0 and out(b)[OUT_ABORT] == 0.0
     assert out(b)[OUT_REASON] == Reason.UPDATED
+
+
+@pytest.mark.parametrize(("v", "reason"), [(-0.005, Reason.NOT_MOVING),
+                                            (np.nan, Reason.FAULT)])
+def test_backing_off_is_not_moving_and_nan_speed_is_a_fault(v, reason):
+    # Backing off over cut tape (friction only, F_t far below the prediction) is no SLIDING.
+    system = TaskMonitorSystem(MonitorParams(), period=PERIOD)
+    context = system.CreateDefaultContext()
+    system.get_cutter_wrench_measured_input_port().FixValue(context, [1.5, 0.0, 3.0])
+    system.get_cutter_speed_input_port().FixValue(context, [v])
+    Simulator(system, context).AdvanceTo(0.035)
+    out = system.get_monitor_output_port().Eval(context)
+    assert out[OUT_REASON] == reason
+    assert out[OUT_CONDITION] == (Condition.FAULT if reason == Reason.FAULT
+                                  else Condition.NORMAL)
