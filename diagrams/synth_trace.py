@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from models import TRACES_DIR
 from monitor.io import write_labels
 from monitor.scoring import Label
 
@@ -32,7 +33,7 @@ APPROACH_END = 1.0  # s: before this the blade moves but has not touched the tap
 LABELS = (Label("bunching", 22.0, 24.0), Label("sliding", 38.0, 40.0))
 BUNCHING_RISE = 3.5  # N added to F_t
 SLIDING_F_C = 0.4  # N of cutting force left while sliding
-DEFAULT_DIR = Path(__file__).resolve().parent.parent / "models" / "traces"
+DEFAULT_DIR = TRACES_DIR
 
 
 def _smooth_box(t: np.ndarray, start: float, end: float, rise: float = 0.15) -> np.ndarray:
