@@ -183,7 +183,7 @@ def _selector(rows: int, cols: int, pairs: list[tuple[int, int]]) -> np.ndarray:
     return m
 
 
-def _make_ghost(builder: DiagramBuilder, scene_graph, q0: np.ndarray):
+def _make_ghost(builder: DiagramBuilder, scene_graph) -> MultibodyPositionToGeometryPose:
     """A kinematic copy of the arm and tool, drawn translucent, never simulated."""
     ghost = MultibodyPlant(0.0)
     ghost.RegisterAsSourceForSceneGraph(scene_graph)
@@ -210,7 +210,7 @@ def _make_ghost(builder: DiagramBuilder, scene_graph, q0: np.ndarray):
             scene_graph.AssignRole(source, gid, props, RoleAssign.kNew)
     to_pose = builder.AddNamedSystem("ghost_geometry", MultibodyPositionToGeometryPose(ghost))
     builder.Connect(to_pose.get_output_port(), scene_graph.get_source_pose_port(source))
-    return ghost, to_pose
+    return to_pose
 
 
 def make_teleop_cut(*, scenario: Scenario, monitor_enabled: bool = True, meshcat=None,
@@ -376,7 +376,7 @@ def make_teleop_cut(*, scenario: Scenario, monitor_enabled: bool = True, meshcat
         target = np.array(seam.point(0.5 * seam.length))
         meshcat.SetCameraPose(target + np.array([-0.35, -1.5, 0.55]), target)
         # The ghost's translucent colours must be set before the visualizer is added.
-        ghost_plant, ghost_pose = _make_ghost(builder, scene_graph, q0)
+        ghost_pose = _make_ghost(builder, scene_graph)
         MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, MeshcatVisualizerParams(
             publish_period=1 / 32, role=Role.kIllustration, prefix="scene"))
         builder.Connect(ghost.get_ghost_positions_output_port(), ghost_pose.get_input_port())
