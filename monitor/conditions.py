@@ -47,6 +47,7 @@ class Reason(IntEnum):
     SENSOR_STUCK = 10  # stuck_samples new samples in a row bit-identical on all axes
     SENSOR_SATURATED = 11  # a force axis at or beyond force_range
     SENSOR_NONFINITE = 12  # a NaN or infinite force reading
+    RUN_IN = 13  # robust detector: the blade engaging the tape after the first contact
 
     @property
     def label(self) -> str:

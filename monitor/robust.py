@@ -18,7 +18,9 @@ equations). Per sample, in this order:
    allowance is judged (BUNCHING: a bunching springs the compliant arm back behind its
    front; re-travel itself only lowers F_t) (``behind_front``). The front is the farthest
    position along the seam reached in contact; the position is an input like the contact
-   flag (without it, the speed integrated over time stands in).
+   flag (without it, the speed integrated over time stands in). The run-in, the first
+   ``run_in`` of the front after the first contact, is treated the same way
+   (``run_in``): the blade engaging the tape chatters in place before it cuts.
 5. At rest (speed < slow_motion_threshold): only a residual above sigma_k sigma plus the
    static-friction allowance counts (a blade stalled against an obstruction, with the
    controller pushing); a deliberate stop lowers F_t and is never flagged.
@@ -74,6 +76,7 @@ class RobustTaskMonitor(TaskMonitor):
     __slots__ = (
         "_rp", "_ref", "_noise_var", "_e_prev", "_rest_since", "_t_restart",
         "_front", "_pending", "_count", "_s_last", "_rejoin", "_flagged", "_bound",
+        "_run_in_end",
     )
 
     def __init__(self, params: MonitorParams | None = None) -> None:
@@ -97,6 +100,7 @@ class RobustTaskMonitor(TaskMonitor):
         self._rejoin = -math.inf
         self._flagged = Condition.NORMAL
         self._bound = math.nan
+        self._run_in_end = math.nan  # set at the first contact
 
     def _apply_params(self, p: MonitorParams) -> None:
         super()._apply_params(p)
@@ -184,18 +188,25 @@ class RobustTaskMonitor(TaskMonitor):
         contact = fa >= p.contact_threshold if in_contact is None else in_contact
         if not contact:
             return self._quiet(f_hat, r, slope, Reason.NO_CONTACT)
+        if math.isnan(self._run_in_end):
+            self._run_in_end = s + p.run_in
         at_front = self._at_front(s, moving)
         sigma = self.prediction_sigma(f_n)
-        if not at_front:
-            # Re-travelling the cut slot meets friction only, F_t below the prediction: not
-            # judged as SLIDING/TEARING, not learned from. A resistance far ABOVE the
-            # prediction is no re-travel, though: a bunching springs the compliant arm
-            # back behind its front. Judged against the full static-friction allowance.
+        if not at_front or self._front < self._run_in_end:
+            # Re-travelling the cut slot meets friction only, F_t below the prediction; the
+            # blade engaging the tape at the first contact chatters in place, F_t swinging
+            # by several N either way before it breaks through. Neither is judged as
+            # SLIDING/TEARING nor learned from: one sample learned at the bottom of a
+            # swing sets the prior-uncertain estimate, and the steady cut then reads as
+            # BUNCHING after every resume. A resistance far ABOVE the prediction is still
+            # judged (a bunching springs the compliant arm back behind its front; a blade
+            # blocked from the start): against the full static-friction allowance.
+            reason = Reason.BEHIND_FRONT if not at_front else Reason.RUN_IN
             bound = p.sigma_k * sigma + p.breakaway_allowance
             self._bound = bound
             if r <= bound:
-                return self._quiet(f_hat, r, slope, Reason.BEHIND_FRONT)
-            return self._judge(Condition.BUNCHING, f_hat, r, slope, Reason.BEHIND_FRONT)
+                return self._quiet(f_hat, r, slope, reason)
+            return self._judge(Condition.BUNCHING, f_hat, r, slope, reason)
 
         since_restart = t - self._t_restart
         allowance = p.breakaway_allowance * math.exp(-since_restart / p.breakaway_tau)

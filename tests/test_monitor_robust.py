@@ -333,3 +333,46 @@ def test_bound_is_the_one_each_residual_is_judged_against() -> None:
     probe = mon.copy()
     probe.step(t + DT, 0.0, 0.0, 0.005, False, s + 0.00005)
     assert math.isnan(probe.bound)
+
+
+def _engaging_cut(seed: int = 0) -> dict[str, np.ndarray]:
+    """A position-mode cut that starts as the loop's stick-slipping cuts do: for 0.6 s
+    after the first contact the blade chatters in place (s within +-0.1 mm, speed
+    swinging +-2 mm/s, F_t swinging from -2 N to +7 N), then it breaks through and cuts
+    steadily at 7 mm/s. Material 0.3 / 6 N at F_n 2 N: F_t 6.6 N, the prior says 5.1 N."""
+    rng = np.random.default_rng(seed)
+    tr = trace(6.0, speed=0.007, fn=2.0, seed=seed)
+    engaging = tr["t"] < 0.6
+    n = int(engaging.sum())
+    tr["speed"][engaging] = rng.uniform(-0.002, 0.002, n)
+    tr["s"] = np.where(engaging, 0.0001 * np.sin(2 * np.pi * tr["t"] / 0.07),
+                       0.007 * (tr["t"] - 0.6))
+    tr["f_t"] = 0.3 * np.abs(tr["f_n"]) + 6.0
+    tr["f_t"][engaging] = 2.5 + 4.5 * np.sin(2 * np.pi * tr["t"][engaging] / 0.07)
+    return tr
+
+
+def test_the_chatter_of_first_engagement_is_neither_learned_nor_judged() -> None:
+    """Development campaign seed 1, trial 6 in the loop: a sample learned at the bottom of
+    the engagement's chatter set the prior-uncertain estimate to 1.5 N, the steady cut
+    (6.4 N) then read as BUNCHING after each of 7 resumes and the cut never finished."""
+    tr = _engaging_cut()
+    mon = robust()
+    outs = run(mon, tr)
+    assert not conditions(outs).any()
+    engaged = [o for o, s in zip(outs, tr["s"], strict=True) if s < 0.001]
+    assert all(o.reason == Reason.RUN_IN and not o.updated for o in engaged)
+    mu, fc = mon.estimate
+    assert abs(mu * 2.0 + fc - 6.6) < 0.1
+    # Without the run-in the same trace raises a false BUNCHING (the livelock's first abort).
+    assert (conditions(run(robust(run_in=0.0), tr)) == Condition.BUNCHING).any()
+
+
+def test_a_blade_blocked_from_its_first_contact_is_caught_during_the_run_in() -> None:
+    # The blade meets an obstruction at once: it never advances, and the controller's push
+    # raises F_t by 20 N/s. Only the full allowance applies during the run-in, not silence.
+    tr = trace(3.0, speed=0.0)
+    tr["f_t"] = tr["f_t"] + 20.0 * tr["t"]
+    outs = run(robust(), tr)
+    flagged = tr["t"][conditions(outs) == Condition.BUNCHING]
+    assert flagged.size and flagged[0] < 1.0
