@@ -603,9 +603,13 @@ class OperatorScript:
         paused, and also once the resume has been sent (holding before cutting, returning to
         the cut front). An abort that rises after the resume is a new one: ignoring it as
         "the same failure" left the robot held by its gate while the operator cut on blind
-        to the end of the plan (the gate re-arms only on a new resume)."""
+        to the end of the plan (the gate re-arms only on a new resume). Also once the plan
+        is DONE: an abort seen after the command reached the stop point (it rose within the
+        link's delay and the reaction time before it) means the gate stopped the blade
+        short of it; ignoring it left the robot held there for the rest of the run."""
         p = st.phase
-        return (p in (OperatorPhase.CUTTING, OperatorPhase.PAUSED, OperatorPhase.RETURNING)
+        return (p in (OperatorPhase.CUTTING, OperatorPhase.PAUSED, OperatorPhase.RETURNING,
+                      OperatorPhase.DONE)
                 or (p == OperatorPhase.RESUMING and st.resumed))
 
     def _advance(self, st: OperatorState, t: float, tlm: list[float]) -> OperatorState:

@@ -65,3 +65,27 @@ def test_an_abort_in_the_telemetry_stops_the_cut_a_reaction_time_later():
     k_stop = phases.index(OperatorPhase.STOPPED)
     assert k_stop * 0.01 == pytest.approx(t_abort + 0.7, abs=1e-9)
     assert st.reactions == 1 and cmds[-1][CMD_RESUME] == 0.0
+
+
+def test_an_abort_seen_after_the_plan_is_done_is_recovered_from_not_ignored():
+    """Development campaign seed 1, trial 14: the monitor aborted 0.5 s before the command
+    reached the stop point; the operator saw it only after that, was DONE, ignored it, and
+    the gate held the blade 5 mm short of the end for the last 26 s of the run."""
+    plan = CutPlan(seam=SEAM, s_start=0.01, stop_at=0.03, approach_height=0.01,
+                   touchdown_speed=0.01, reaction_time=0.7)
+    _, clean, _ = _run(OperatorScript(plan), 12.0)
+    t_done = clean.index(OperatorPhase.DONE) * 0.01
+    t_abort = t_done - 0.2  # the reaction falls due 0.5 s after DONE
+
+    def tlm(t):
+        y = [0.0] * TLM_SIZE
+        y[TLM_ABORT] = 1.0 if t >= t_abort - 1e-9 else 0.0
+        return y
+
+    st, phases, _ = _run(OperatorScript(plan), t_done + 8.0, tlm)
+    k_stop = phases.index(OperatorPhase.STOPPED)
+    assert k_stop * 0.01 == pytest.approx(t_abort + 0.7, abs=1e-9)
+    assert phases[k_stop - 1] == OperatorPhase.DONE
+    after = phases[k_stop:]
+    assert OperatorPhase.BACKING_OFF in after and OperatorPhase.RESUMING in after
+    assert st.reactions == 1 and st.resume == 1
