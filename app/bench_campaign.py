@@ -43,14 +43,13 @@ def run(args: argparse.Namespace) -> int:
         out = args.out or Path(tmp) / "campaign"
         res = run_campaign(out, trials=args.trials, seed=args.seed, workers=workers,
                            show_progress=not args.json)
-    sims = [r["timing"].get("on_wall_s", 0.0) + r["timing"].get("off_wall_s", 0.0)
-            for r in res.results]
+    sims = [(r.timing.on_wall_s or 0.0) + (r.timing.off_wall_s or 0.0) for r in res.results]
     fig = {
         "trials": len(res.results), "failed": len(res.tables["failed"]),
         "workers": workers, "wall_s": round(res.wall_s, 2),
         "trials_per_min": round(60.0 * len(res.results) / res.wall_s, 2),
         "trials_per_min_per_worker": round(60.0 * len(res.results) / res.wall_s / workers, 2),
-        "simulated_s_monitor_on": res.doc["timing"]["simulated_s"],
+        "simulated_s_monitor_on": res.doc.timing.simulated_s,
         "simulation_wall_s_sum": round(sum(sims), 1),
         "goal_s": GOAL_S, "goal_met": res.wall_s <= GOAL_S,
     }

@@ -61,12 +61,31 @@ import sys
 import time
 import traceback
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from mlicut import domain
+from mlicut.campaign_records import (
+    IN_THE_LOOP,
+    REPLAYED,
+    CampaignDesign,
+    CampaignRecord,
+    CampaignTiming,
+    Definitions,
+    EstimatorResult,
+    OnOffComparison,
+    SteadyState,
+    TravelAfterOnset,
+    TrialFailure,
+    TrialLabel,
+    TrialOutcome,
+    TrialResult,
+    TrialSpec,
+    TrialTiming,
+    UnreachedAnomaly,
+)
 from mlicut.diagrams.scenario import (
     DEFAULT_MATERIAL,
     CutSpec,
@@ -144,39 +163,6 @@ IN_LOOP_AND_REPLAYED: dict[str, tuple[str, tuple[str, ...]]] = {
     "all": ("robust", ("paper", "kalman")),
     "both": ("paper", ("kalman",)),
 }
-
-
-@dataclass(frozen=True)
-class TrialSpec:
-    """One trial of the campaign: its index, seed, design category and scenario."""
-
-    index: int
-    seed: int  # the scenario's seed (sensor noise, material profile, operator)
-    force_control: bool
-    excitation: bool
-    strategy: str
-    flavour: str
-    scenario: Scenario
-    notes: tuple[str, ...] = ()
-
-    @property
-    def name(self) -> str:
-        """Folder name of the trial (trial-07)."""
-        return f"trial-{self.index:02d}"
-
-    @property
-    def category(self) -> str:
-        """fc-excited, fc or no-fc."""
-        if self.force_control:
-            return "fc-excited" if self.excitation else "fc"
-        return "no-fc"
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON form (the scenario as nested tables)."""
-        return {"index": self.index, "name": self.name, "seed": self.seed,
-                "category": self.category, "strategy": self.strategy,
-                "flavour": self.flavour, "notes": list(self.notes),
-                "scenario": scenario_to_dict(self.scenario)}
 
 
 def _trial_rng(campaign_seed: int, index: int) -> np.random.Generator:
@@ -413,20 +399,18 @@ class Progress:
         self.stream.flush()
 
 
-def _safe_call(fn: Callable[[dict[str, Any]], dict[str, Any]],
-               task: dict[str, Any]) -> dict[str, Any]:
-    """Run one task; an exception becomes a failure record (the campaign goes on)."""
+def _safe_call(fn: Callable[[dict[str, Any]], Any], task: dict[str, Any]) -> Any:
+    """Run one task; an exception becomes a TrialFailure (the campaign goes on). The result
+    (a record with ``index``, ``status`` and ``with_task_wall``) gets the task's wall time."""
     t0 = time.perf_counter()
     try:
         out = fn(task)
-        out.setdefault("status", "ok")
     except Exception as e:  # noqa: BLE001 - any failure of one trial is reported, not fatal
-        out = {"status": "failed", "error": f"{type(e).__name__}: {e}",
-               "traceback": traceback.format_exc()}
-    out["index"] = task["index"]
-    out.setdefault("seed", task.get("seed"))
-    out.setdefault("timing", {})["task_wall_s"] = round(time.perf_counter() - t0, 3)
-    return out
+        return TrialFailure(index=task["index"], seed=task.get("seed"),
+                            error=f"{type(e).__name__}: {e}",
+                            traceback=traceback.format_exc(),
+                            timing=TrialTiming(task_wall_s=round(time.perf_counter() - t0, 3)))
+    return out.with_task_wall(round(time.perf_counter() - t0, 3))
 
 
 def default_workers() -> int:
@@ -490,14 +474,17 @@ def check_scheduler(address: str, timeout: float | None = None) -> None:
         raise bad("the server there is not a Dask scheduler")
 
 
-def execute(fn: Callable[[dict[str, Any]], dict[str, Any]], tasks: Sequence[dict[str, Any]],
+def execute(fn: Callable[[dict[str, Any]], Any], tasks: Sequence[dict[str, Any]],
             *, workers: int | None = None, scheduler: str | None = None,
             progress: Progress | None = None,
-            on_result: Callable[[dict[str, Any]], None] | None = None) -> list[dict[str, Any]]:
+            on_result: Callable[[Any], None] | None = None) -> list[Any]:
     """Run `fn` on every task; results in task-index order, whatever the executor.
 
     Args:
-        fn: a module-level function (picklable) of one task dict with an ``index`` key.
+        fn: a module-level function (picklable) of one task dict with an ``index`` key,
+            returning a record with ``index``, ``status`` ("ok") and
+            ``with_task_wall(seconds)`` (a TrialResult; tune's replay counts); a task that
+            raises becomes a TrialFailure.
         tasks: the tasks, submitted in the given order (put the longest first).
         workers: process-pool size; 0 runs in this process (debugging); None = cores.
         scheduler: a Dask scheduler address (``tcp://host:8786``); overrides ``workers``.
@@ -505,16 +492,15 @@ def execute(fn: Callable[[dict[str, Any]], dict[str, Any]], tasks: Sequence[dict
         on_result: called in this process with each result as it arrives.
     """
     call = functools.partial(_safe_call, fn)
-    results: dict[int, dict[str, Any]] = {}
+    results: dict[int, Any] = {}
 
-    def collect(res: dict[str, Any]) -> None:
-        results[res["index"]] = res
+    def collect(res: Any) -> None:
+        results[res.index] = res
         if on_result is not None:
             on_result(res)
         if progress is not None:
-            failed = sum(r["status"] != "ok" for r in results.values())
-            progress.update(len(results), failed,
-                            last=f"#{res['index']} {res['status']}")
+            failed = sum(r.status != "ok" for r in results.values())
+            progress.update(len(results), failed, last=f"#{res.index} {res.status}")
 
     if scheduler:
         from dask.distributed import Client, as_completed
@@ -556,11 +542,11 @@ def execute(fn: Callable[[dict[str, Any]], dict[str, Any]], tasks: Sequence[dict
     return [results[k] for k in sorted(results)]
 
 
-def _lost(tasks: Sequence[dict[str, Any]], index: int, e: BaseException) -> dict[str, Any]:
+def _lost(tasks: Sequence[dict[str, Any]], index: int, e: BaseException) -> TrialFailure:
     task = next(t for t in tasks if t["index"] == index)
-    return {"status": "failed", "index": index, "seed": task.get("seed"),
-            "error": f"worker lost: {type(e).__name__}: {e}", "traceback": "",
-            "timing": {}}
+    return TrialFailure(index=index, seed=task.get("seed"),
+                        error=f"worker lost: {type(e).__name__}: {e}", traceback="",
+                        timing=TrialTiming())
 
 
 # --- one trial (runs in a worker) --------------------------------------------------------
@@ -573,44 +559,48 @@ def label_hits(events: Sequence[Event], labels: Sequence[Label],
 
 
 def steady_state(mu_hat: np.ndarray, fc_hat: np.ndarray,
-                 updated: np.ndarray) -> dict[str, Any]:
+                 updated: np.ndarray) -> SteadyState:
     """Steady-state estimate (module docstring): medians over the last third of updates."""
     idx = np.flatnonzero(np.asarray(updated) > 0.5)
-    out: dict[str, Any] = {"updates": int(len(idx)), "mu": None, "fc": None, "ft_3n": None}
-    if len(idx) >= MIN_UPDATES:
-        tail = idx[len(idx) - max(1, len(idx) // 3):]
-        mu = float(np.median(np.asarray(mu_hat)[tail]))
-        fc = float(np.median(np.asarray(fc_hat)[tail]))
-        out.update(mu=mu, fc=fc, ft_3n=F_N_REF * mu + fc)
-    return out
+    if len(idx) < MIN_UPDATES:
+        return SteadyState(updates=int(len(idx)), mu=None, fc=None, ft_3n=None)
+    tail = idx[len(idx) - max(1, len(idx) // 3):]
+    mu = float(np.median(np.asarray(mu_hat)[tail]))
+    fc = float(np.median(np.asarray(fc_hat)[tail]))
+    return SteadyState(updates=int(len(idx)), mu=mu, fc=fc, ft_3n=F_N_REF * mu + fc)
 
 
-def _scored(t: np.ndarray, condition: np.ndarray, labels: list[Label],
-            mechanisms: list[str]) -> dict[str, Any]:
+def _scored(t: np.ndarray, condition: np.ndarray, labels: Sequence[TrialLabel],
+            steady: SteadyState, source: str,
+            replay_agreement: float | None = None) -> EstimatorResult:
+    """One estimator's conditions scored against the trial's labels."""
     from mlicut.monitor.scoring import events_from_conditions, score
 
     events = events_from_conditions(t, condition.astype(int))
-    sc = score(events, labels, prior=PRIOR)
-    hits = label_hits(events, labels)
-    hard = [h for h, m in zip(hits, mechanisms, strict=True) if m == "hard_obstruction"]
-    return {"score": sc.to_dict(), "events": [e.to_dict() for e in events],
-            "label_detected": hits, "hard_obstructions": len(hard),
-            "hard_obstructions_caught": int(sum(hard))}
+    scoring = [lab.label for lab in labels]
+    hits = label_hits(events, scoring)
+    hard = [h for h, lab in zip(hits, labels, strict=True)
+            if lab.mechanism == "hard_obstruction"]
+    return EstimatorResult(score=score(events, scoring, prior=PRIOR), events=tuple(events),
+                           label_detected=tuple(hits), hard_obstructions=len(hard),
+                           hard_obstructions_caught=int(sum(hard)), steady=steady,
+                           source=source, replay_agreement=replay_agreement)
 
 
 def _first_anomaly(summary: dict[str, Any]) -> dict[str, Any] | None:
     return summary["anomalies"][0] if summary.get("anomalies") else None
 
 
-def run_trial(task: dict[str, Any]) -> dict[str, Any]:
-    """Simulate one trial and reduce it to a JSON-able record (see the module docstring).
+def run_trial(task: dict[str, Any]) -> TrialResult:
+    """Simulate one trial and reduce it to a TrialResult (see the module docstring), also
+    written as ``trial.json`` in the trial folder.
 
     Task keys: ``index``, ``seed``, ``spec`` (TrialSpec), ``out_dir`` (the trial folder),
-    ``compare`` (also fly without the monitor), ``replay_kalman`` (replay kalman on the
+    ``compare`` (also fly without the monitor), ``replay`` (estimators to replay on the
     log), optional ``bag`` (also write the monitored run as ``monitor_on.mcap``).
     """
     from mlicut.monitor import MonitorParams, run_monitor
-    from mlicut.run_log import labels_from_truth
+    from mlicut.run_log import json_safe, labels_from_truth
     from mlicut.simulate import run_cut
 
     spec: TrialSpec = task["spec"]
@@ -627,61 +617,41 @@ def run_trial(task: dict[str, Any]) -> dict[str, Any]:
                  bag=out / "monitor_on.mcap" if task.get("bag") else None)
     log = on.log
     t = log["t"]
-    labels = labels_from_truth(t, log["truth_kind"])
     # A label is a run of one scored kind, so two back-to-back bunching-type anomalies
     # (a pile-up running into a wire) make one label: it is a hard obstruction if a wire is
     # anywhere in it (else the hard obstruction would vanish from the count), else the
     # mechanism at its start.
     mech = log["truth_mechanism"].astype(int)
     hard_code = MECHANISM_CODES["hard_obstruction"]
-    mechanisms = []
-    for lab in labels:
+    labels = []
+    for lab in labels_from_truth(t, log["truth_kind"]):
         i0 = min(int(np.searchsorted(t, lab.start)), len(t) - 1)
         i1 = max(i0 + 1, int(np.searchsorted(t, lab.end, side="right")))
-        mechanisms.append("hard_obstruction" if np.any(mech[i0:i1] == hard_code)
-                          else MECHANISM_OF_CODE.get(int(mech[i0]), "unknown"))
+        labels.append(TrialLabel(lab.kind, lab.start, lab.end, "hard_obstruction"
+                                 if np.any(mech[i0:i1] == hard_code)
+                                 else MECHANISM_OF_CODE.get(int(mech[i0]), "unknown")))
+    mechanisms = [lab.mechanism for lab in labels]
     estimator = scenario.monitor.get("estimator", MonitorParams().estimator)
-    rec: dict[str, Any] = {
-        "status": "ok", "index": spec.index, "seed": spec.seed, "name": spec.name,
-        "category": spec.category, "force_control": spec.force_control,
-        "excitation": spec.excitation, "strategy": spec.strategy, "flavour": spec.flavour,
-        "duration_s": scenario.duration,
-        "scheduled": [a.kind for a in scenario.anomalies],
-        "labels": [dict(lab.to_dict(), mechanism=m) for lab, m in zip(labels, mechanisms,
-                                                                      strict=True)],
-        "estimators": {},
-        "cut_progress_m": on.summary["cut_progress_m"],
-        "planned_end_m": scenario.cut.start + scenario.cut.length,
-        "aborts": len(on.summary["aborts"]),
-        "log": str(Path(spec.name) / "monitor_on" / "log.csv"),
-        "timing": {"on_wall_s": on.summary["wall_time_s"]},
-    }
+    cut_progress = on.summary["cut_progress_m"]
+    planned_end = scenario.cut.start + scenario.cut.length
     # A scheduled anomaly fires when the cut front reaches it; one the blade never reached
     # (the cut stalled, or the trial ended first) is not labeled, and must not vanish.
     reach = float(np.max(log["cut_progress"])) if len(t) else -math.inf
-    rec["not_reached"] = [{"kind": a.kind, "at_m": a.at} for a in scenario.anomalies
-                          if a.at is not None and a.at > reach + 1e-9]
-    rec["finished"] = bool(rec["cut_progress_m"] >= rec["planned_end_m"] - COMPLETE_TOL)
-    rec["completed"] = rec["finished"] and "hard_obstruction" not in mechanisms
-    rec["unfinished_reason"] = None if rec["finished"] else _unfinished_reason(
-        on.summary, rec, scenario.duration)
+    finished = bool(cut_progress >= planned_end - COMPLETE_TOL)
     # Travel after each labelled onset (m): the monitor's job is to keep it short; the
     # targets differ for gradual pile-ups (<= 5 mm) and the rest (<= 2 mm).
-    mech_at = {round(lab.start, 4): m for lab, m in zip(labels, mechanisms, strict=True)}
-    rec["travel_after_onset_mm"] = [
-        {"kind": a["kind"], "onset": a["onset"],
-         "mechanism": _travel_group(mech_at.get(a["onset"], a["kind"]), a["onset"], log,
-                                    scenario),
-         "travel_mm": 1000 * a["travel_after_onset_m"]} for a in on.summary["anomalies"]]
-    in_loop = _scored(t, log["condition"], labels, mechanisms)
-    in_loop["steady"] = steady_state(log["mu_hat"], log["fc_hat"], log["updated"])
-    in_loop["source"] = "in the loop"
+    mech_at = {round(lab.start, 4): lab.mechanism for lab in labels}
+    travel = tuple(TravelAfterOnset(
+        kind=a["kind"], onset=a["onset"],
+        mechanism=_travel_group(mech_at.get(a["onset"], a["kind"]), a["onset"], log, scenario),
+        travel_mm=1000 * a["travel_after_onset_m"]) for a in on.summary["anomalies"])
     # The replay of the in-loop estimator on the log: how faithfully the logged inputs
     # (6 significant digits) reproduce the on-board conditions; tune's baseline.
     base = MonitorParams.from_dict({k: v for k, v in scenario.monitor.items()})
     rep = run_monitor(base, t, log["f_t"], log["f_n"], log["speed"])
-    in_loop["replay_agreement"] = float(np.mean(rep.condition == log["condition"].astype(int)))
-    rec["estimators"][estimator] = in_loop
+    estimators = {estimator: _scored(
+        t, log["condition"], labels, steady_state(log["mu_hat"], log["fc_hat"], log["updated"]),
+        IN_THE_LOOP, float(np.mean(rep.condition == log["condition"].astype(int))))}
     for other in task.get("replay", ()):
         if other == estimator:
             continue
@@ -689,37 +659,46 @@ def run_trial(task: dict[str, Any]) -> dict[str, Any]:
         # speed the robust detector got, which it reads as not moving all the same.
         rp = run_monitor(base.replace(estimator=other), t, log["f_t"], log["f_n"],
                          log["speed"])
-        k = _scored(t, rp.condition, labels, mechanisms)
-        k["steady"] = steady_state(rp.mu_hat, rp.fc_hat, rp.updated)
-        k["source"] = "replayed on the log"
-        rec["estimators"][other] = k
+        estimators[other] = _scored(t, rp.condition, labels,
+                                    steady_state(rp.mu_hat, rp.fc_hat, rp.updated), REPLAYED)
 
     first = _first_anomaly(on.summary)
-    rec["on_off"] = None
+    on_off, off_wall = None, None
     if task.get("compare") and first is not None:
         horizon = scenario.onset_horizon
         off_duration = min(scenario.duration, first["onset"] + horizon + 0.5)
         off = run_cut(scenario.with_duration(off_duration), out / "monitor_off",
                       monitor_enabled=False, record=False)
-        rec["timing"]["off_wall_s"] = off.summary["wall_time_s"]
+        off_wall = off.summary["wall_time_s"]
         off_first = next((a for a in off.summary["anomalies"] if a["kind"] == first["kind"]),
                          None)
-        rec["on_off"] = {
-            "kind": first["kind"], "mechanism": mechanisms[0] if mechanisms else "unknown",
-            "onset_s": first["onset"],
-            "onset_off_s": None if off_first is None else off_first["onset"],
-            "travel_mm_on": 1000 * first["travel_after_onset_m"],
-            "travel_mm_off": None if off_first is None
+        on_off = OnOffComparison(
+            kind=first["kind"], mechanism=mechanisms[0] if mechanisms else "unknown",
+            onset_s=first["onset"],
+            onset_off_s=None if off_first is None else off_first["onset"],
+            travel_mm_on=1000 * first["travel_after_onset_m"],
+            travel_mm_off=None if off_first is None
             else 1000 * off_first["travel_after_onset_m"],
-            "peak_N_on": first["peak_force_after_onset_N"],
-            "peak_N_off": None if off_first is None else off_first["peak_force_after_onset_N"],
-            "stop_delay_s_on": first["stop_delay_s"],
-            "stop_delay_s_off": None if off_first is None else off_first["stop_delay_s"],
-            "horizon_s": horizon,
-        }
-    from mlicut.run_log import json_safe
-
-    (out / "trial.json").write_text(json.dumps(json_safe(rec), indent=2) + "\n")
+            peak_N_on=first["peak_force_after_onset_N"],
+            peak_N_off=None if off_first is None else off_first["peak_force_after_onset_N"],
+            stop_delay_s_on=first["stop_delay_s"],
+            stop_delay_s_off=None if off_first is None else off_first["stop_delay_s"],
+            horizon_s=horizon)
+    rec = TrialResult(
+        index=spec.index, seed=spec.seed, name=spec.name, category=spec.category,
+        force_control=spec.force_control, excitation=spec.excitation,
+        strategy=spec.strategy, flavour=spec.flavour, duration_s=scenario.duration,
+        scheduled=tuple(a.kind for a in scenario.anomalies), labels=tuple(labels),
+        estimators=estimators, cut_progress_m=cut_progress, planned_end_m=planned_end,
+        aborts=len(on.summary["aborts"]), log=str(Path(spec.name) / "monitor_on" / "log.csv"),
+        timing=TrialTiming(on_wall_s=on.summary["wall_time_s"], off_wall_s=off_wall),
+        not_reached=tuple(UnreachedAnomaly(a.kind, a.at) for a in scenario.anomalies
+                          if a.at is not None and a.at > reach + 1e-9),
+        finished=finished, completed=finished and "hard_obstruction" not in mechanisms,
+        unfinished_reason=None if finished else _unfinished_reason(
+            on.summary, cut_progress, planned_end, scenario.duration),
+        travel_after_onset_mm=travel, on_off=on_off)
+    (out / "trial.json").write_text(json.dumps(json_safe(rec.to_json()), indent=2) + "\n")
     return rec
 
 
@@ -739,9 +718,11 @@ def _travel_group(mechanism: str, onset: float, log: dict[str, np.ndarray],
     return "gradual" if nearest.onset == "gradual" else mechanism
 
 
-def _unfinished_reason(summary: dict[str, Any], rec: dict[str, Any], duration: float) -> str:
-    """Why a cut did not reach its planned end, in one line."""
-    cut, end = 1000 * rec["cut_progress_m"], 1000 * rec["planned_end_m"]
+def _unfinished_reason(summary: dict[str, Any], cut_progress_m: float, planned_end_m: float,
+                       duration: float) -> str:
+    """Why a cut did not reach its planned end (m, m; the trial's duration in s), in one
+    line."""
+    cut, end = 1000 * cut_progress_m, 1000 * planned_end_m
     aborts = summary["aborts"]
     last = (f"; last abort at {aborts[-1]['t']:.1f} s "
             f"({Condition(aborts[-1]['condition']).name})" if aborts else "")
@@ -757,10 +738,10 @@ class CampaignResult:
 
     out_dir: Path
     specs: list[TrialSpec]
-    results: list[dict[str, Any]]
-    tables: dict[str, Any]
-    wall_s: float
-    doc: dict[str, Any] = field(default_factory=dict)
+    results: list[TrialOutcome]  # by trial index
+    tables: dict[str, Any]  # build_tables(results)
+    wall_s: float  # s, the whole campaign
+    doc: CampaignRecord  # what campaign.json holds
 
 
 def run_campaign(out_dir: Path, *, trials: int = PAPER_TRIALS, seed: int = 0,
@@ -805,101 +786,84 @@ def run_campaign(out_dir: Path, *, trials: int = PAPER_TRIALS, seed: int = 0,
     wall = time.perf_counter() - t0
     tables = build_tables(results)
     n_workers = (None if scheduler else (workers or default_workers()) if workers != 0 else 1)
-    doc = {
-        "design": {"trials": len(specs), "seed": seed, "estimator": estimator,
-                   "monitor_overrides": overrides, "compare": compare,
-                   "scheduled": scheduled_counts(specs),
-                   "definitions": {"min_updates": MIN_UPDATES,
-                                   "complete_tolerance_m": COMPLETE_TOL,
-                                   "f_n_ref_N": F_N_REF, "prior_s": PRIOR}},
-        "trials": [s.to_dict() for s in specs],
-        "results": results,
-        "tables": tables,
-        "timing": {"wall_s": round(wall, 2), "workers": n_workers, "scheduler": scheduler,
-                   "trials_per_min": round(60.0 * len(results) / wall, 3) if wall else None,
-                   "simulated_s": round(sum(s.scenario.duration for s in specs), 1)},
-    }
-    from mlicut.run_log import json_safe
-
-    (out_dir / "campaign.json").write_text(json.dumps(json_safe(doc), indent=1) + "\n")
+    doc = CampaignRecord(
+        design=CampaignDesign(
+            trials=len(specs), seed=seed, estimator=estimator, monitor_overrides=overrides,
+            compare=compare, scheduled=scheduled_counts(specs),
+            definitions=Definitions(min_updates=MIN_UPDATES,
+                                    complete_tolerance_m=COMPLETE_TOL, f_n_ref_N=F_N_REF,
+                                    prior_s=PRIOR)),
+        trials=tuple(specs), results=tuple(results), tables=tables,
+        timing=CampaignTiming(
+            wall_s=round(wall, 2), workers=n_workers, scheduler=scheduler,
+            trials_per_min=round(60.0 * len(results) / wall, 3) if wall else None,
+            simulated_s=round(sum(s.scenario.duration for s in specs), 1)))
+    doc.write(out_dir / "campaign.json")
     (out_dir / "tables.txt").write_text(format_report(tables) + "\n")
     if plots:
         plot_campaign(out_dir / "campaign.png", results, tables)
     return CampaignResult(out_dir, specs, results, tables, wall, doc)
 
 
-def load_campaign(path: Path) -> dict[str, Any]:
-    """campaign.json of a campaign folder (or the file itself)."""
-
-    p = Path(path)
-    if p.is_dir():
-        p = p / "campaign.json"
-    try:
-        return json.loads(p.read_text())
-    except OSError as e:
-        raise InputError(f"cannot read campaign: {e.strerror}", path=p) from None
-    except json.JSONDecodeError as e:
-        raise InputError(f"not a campaign.json: {e}", path=p) from None
+def load_campaign(path: Path) -> CampaignRecord:
+    """campaign.json of a campaign folder (or the file itself), checked
+    (:meth:`CampaignRecord.read`: bad input is one InputError naming file and field)."""
+    return CampaignRecord.read(path)
 
 
 # --- tables -----------------------------------------------------------------------------
 
-def build_tables(results: Sequence[dict[str, Any]]) -> dict[str, Any]:
+def build_tables(results: Sequence[TrialOutcome]) -> dict[str, Any]:
     """Tables III-V and the on/off comparison from trial records (sorted by index)."""
-    ok = [r for r in results if r["status"] == "ok"]
-    failed = [{"index": r["index"], "seed": r.get("seed"), "error": r.get("error")}
-              for r in results if r["status"] != "ok"]
+    ok = [r for r in results if isinstance(r, TrialResult)]
+    failed = [{"index": r.index, "seed": r.seed, "error": r.error}
+              for r in results if isinstance(r, TrialFailure)]
     order = {"robust": 0, "paper": 1, "kalman": 2}
-    estimators = sorted({e for r in ok for e in r["estimators"]},
+    estimators = sorted({e for r in ok for e in r.estimators},
                         key=lambda e: (order.get(e, 3), e))
     table3 = {}
     for est in estimators:
-        recs = [r["estimators"][est] for r in ok if est in r["estimators"]]
-        total = Score.combine(Score.from_dict(x["score"]) for x in recs)
+        recs = [r.estimators[est] for r in ok if est in r.estimators]
+        total = Score.combine(x.score for x in recs)
         table3[est] = {
             "score": total.to_dict(),
-            "hard_obstructions": sum(x["hard_obstructions"] for x in recs),
-            "hard_obstructions_caught": sum(x["hard_obstructions_caught"] for x in recs),
-            "source": recs[0]["source"] if recs else "",
+            "hard_obstructions": sum(x.hard_obstructions for x in recs),
+            "hard_obstructions_caught": sum(x.hard_obstructions_caught for x in recs),
+            "source": recs[0].source if recs else "",
         }
     steady = {}
     for est in estimators:
         t4, t5 = [], []
         for r in ok:
-            x = r["estimators"].get(est)
-            if x is None or x["steady"]["mu"] is None:
+            x = r.estimators.get(est)
+            if x is None or x.steady.mu is None:
                 continue
-            row = {"trial": r["index"], "category": r["category"],
-                   "updates": x["steady"]["updates"], "mu": x["steady"]["mu"],
-                   "fc": x["steady"]["fc"], "ft_3n": x["steady"]["ft_3n"]}
-            if r["force_control"]:
+            row = {"trial": r.index, "category": r.category, "updates": x.steady.updates,
+                   "mu": x.steady.mu, "fc": x.steady.fc, "ft_3n": x.steady.ft_3n}
+            if r.force_control:
                 t4.append(row)
-            elif r["completed"]:
+            elif r.completed:
                 t5.append(row)
         steady[est] = {"table4": t4, "table5": t5}
-    on_off = [dict(r["on_off"], trial=r["index"]) for r in ok if r.get("on_off")]
-    not_reached = _count_by_scored_kind(a["kind"] for r in ok for a in r.get("not_reached", []))
-    unreached_trials = []
-    for r in ok:
-        nr = r.get("not_reached", [])
-        if nr:
-            unreached_trials.append({"trial": r["index"], "kinds": [a["kind"] for a in nr],
-                                     "cut_progress_m": r["cut_progress_m"]})
+    on_off = [dict(r.on_off.to_json(), trial=r.index) for r in ok if r.on_off is not None]
+    not_reached = _count_by_scored_kind(a.kind for r in ok for a in r.not_reached)
+    unreached_trials = [{"trial": r.index, "kinds": [a.kind for a in r.not_reached],
+                         "cut_progress_m": r.cut_progress_m} for r in ok if r.not_reached]
     counts = {
         "trials": len(results), "ok": len(ok), "failed": len(failed),
-        "force_control": sum(r["force_control"] for r in ok),
+        "force_control": sum(r.force_control for r in ok),
         "force_control_with_updates": len(steady[estimators[0]]["table4"]) if estimators
         else 0,
-        "completed_no_fc": sum((not r["force_control"]) and r["completed"] for r in ok),
-        "finished": sum(r.get("finished", r["completed"]) for r in ok),
-        "no_fc": sum(not r["force_control"] for r in ok),
+        "completed_no_fc": sum((not r.force_control) and r.completed for r in ok),
+        "finished": sum(r.finished for r in ok),
+        "no_fc": sum(not r.force_control for r in ok),
     }
-    unfinished = [{"trial": r["index"], "reason": r["unfinished_reason"]} for r in ok
-                  if r.get("unfinished_reason")]
+    unfinished = [{"trial": r.index, "reason": r.unfinished_reason} for r in ok
+                  if r.unfinished_reason]
     travel: dict[str, list[float]] = {}
     for r in ok:
-        for a in r.get("travel_after_onset_mm", []):
-            travel.setdefault(a.get("mechanism", a["kind"]), []).append(a["travel_mm"])
+        for a in r.travel_after_onset_mm:
+            travel.setdefault(a.mechanism, []).append(a.travel_mm)
     return {"table3": table3, "steady": steady, "on_off": on_off, "failed": failed,
             "counts": counts, "not_reached": not_reached,
             "unreached_trials": unreached_trials, "unfinished": unfinished,
@@ -976,7 +940,7 @@ def format_report(tables: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def plot_campaign(path: Path, results: Sequence[dict[str, Any]],
+def plot_campaign(path: Path, results: Sequence[TrialOutcome],
                   tables: dict[str, Any]) -> None:
     """campaign.png: Table III bars, steady estimates, on/off travel and peak force."""
     import matplotlib

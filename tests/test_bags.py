@@ -412,7 +412,7 @@ def test_campaign_trial_writes_its_bag_on_request(tmp_path):
     task = {"index": 0, "seed": spec.seed, "spec": spec, "out_dir": str(tmp_path / "trial"),
             "compare": False, "replay_kalman": False, "bag": True}
     rec = run_trial(task)
-    assert rec["status"] == "ok", rec.get("error")
+    assert rec.status == "ok"
     with open_bag(tmp_path / "trial" / "monitor_on.mcap") as reader:
         assert reader.topics["/mlicut/monitor"].msgcount == 300  # 3 s at 100 Hz
     task.update(out_dir=str(tmp_path / "plain"), bag=False)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import copy
 import json
 import tomllib
 from dataclasses import replace
@@ -23,7 +22,43 @@ from mlicut.campaign import (
     steady_state,
     to_toml,
 )
+from mlicut.campaign_records import (
+    IN_THE_LOOP,
+    CampaignRecord,
+    EstimatorResult,
+    SteadyState,
+    TravelAfterOnset,
+    TrialFailure,
+    TrialResult,
+    TrialTiming,
+)
 from mlicut.diagrams.scenario import scenario_from_dict
+from mlicut.monitor.errors import InputError
+from mlicut.monitor.scoring import Score
+from mlicut.run_log import json_safe
+
+FIXTURES = Path(__file__).parent / "fixtures"
+# Written by main before the results were typed (cc26de1):
+#   mlicut evaluate --trials 2 --workers 0 --no-compare --max-duration 8
+OLD_CAMPAIGN = FIXTURES / "campaign-main-2-trials.json"
+
+
+def trial_result(index: int = 0, *, steady: SteadyState | None = None,
+                 score: Score | None = None, **fields) -> TrialResult:
+    """A hand-made completed trial: one robust estimator in the loop, no labels, a
+    finished cut; `fields` override any TrialResult field."""
+    est = EstimatorResult(score=score or Score(), events=(), label_detected=(),
+                          hard_obstructions=0, hard_obstructions_caught=0,
+                          steady=steady or SteadyState(0, None, None, None),
+                          source=IN_THE_LOOP, replay_agreement=1.0)
+    base = dict(index=index, seed=index + 1, name=f"trial-{index:02d}", category="fc",
+                force_control=True, excitation=False, strategy="compression", flavour="",
+                duration_s=40.0, scheduled=(), labels=(), estimators={"robust": est},
+                cut_progress_m=0.16, planned_end_m=0.16, aborts=0,
+                log=f"trial-{index:02d}/monitor_on/log.csv", timing=TrialTiming(),
+                not_reached=(), finished=True, completed=True, unfinished_reason=None,
+                travel_after_onset_mm=(), on_off=None)
+    return TrialResult(**(base | fields))
 
 # --- design (no simulation) ---------------------------------------------------------------
 
@@ -90,12 +125,12 @@ def test_steady_state_definition():
     updated[::2] = 1  # 150 updates
     st = steady_state(mu, fc, updated)
     tail = np.flatnonzero(updated)[-50:]
-    assert st["updates"] == 150
-    assert st["mu"] == pytest.approx(np.median(mu[tail]))
-    assert st["ft_3n"] == pytest.approx(3.0 * st["mu"] + st["fc"])
+    assert st.updates == 150
+    assert st.mu == pytest.approx(np.median(mu[tail]))
+    assert st.ft_3n == pytest.approx(3.0 * st.mu + st.fc)
     few = np.zeros(n)
     few[:MIN_UPDATES - 1] = 1
-    assert steady_state(mu, fc, few)["mu"] is None
+    assert steady_state(mu, fc, few).mu is None
 
 
 # --- a small campaign through both executors ---------------------------------------------
@@ -110,11 +145,9 @@ def _small_specs():
 
 
 def _strip_timing(results):
-    out = copy.deepcopy(results)
-    for r in out:
-        r.pop("timing", None)
-        r.pop("traceback", None)  # paths of the worker's interpreter may differ
-    return out
+    # Tracebacks hold paths of the worker's interpreter, which may differ.
+    return [replace(r, timing=TrialTiming(), **({"traceback": ""} if r.status != "ok" else {}))
+            for r in results]
 
 
 @pytest.fixture(scope="module")
@@ -137,9 +170,22 @@ def test_pool_and_dask_give_identical_tables(campaigns):
     assert pool.tables == dask.tables
     assert format_report(pool.tables) == format_report(dask.tables)
     assert _strip_timing(pool.results) == _strip_timing(dask.results)
-    assert [r["index"] for r in pool.results] == [0, 1, 2]
-    doc = json.loads((pool.out_dir / "campaign.json").read_text())
+    assert [r.index for r in pool.results] == [0, 1, 2]
+    text = (pool.out_dir / "campaign.json").read_text()
+    doc = json.loads(text)
     assert set(doc["tables"]["table3"]) == {"paper", "kalman"}
+    # The typed records read back what they wrote, key for key (a failure, the on/off
+    # comparison and a replayed estimator included) ...
+    back = CampaignRecord.read(pool.out_dir)
+    assert json.dumps(json_safe(back.to_json()), indent=1) + "\n" == text
+    assert back.results == tuple(pool.results)
+    assert back.trials == tuple(replace(s, scenario=replace(s.scenario, source=b.scenario.source))
+                                for s, b in zip(pool.specs, back.trials, strict=True))
+    # ... and each trial.json is its record.
+    for r in pool.results[:2]:
+        trial = json.loads((pool.out_dir / r.name / "trial.json").read_text())
+        assert TrialResult.from_json(trial) == replace(r, timing=replace(r.timing,
+                                                                         task_wall_s=None))
     assert (pool.out_dir / "tables.txt").read_text().startswith("2 of 3 trials")
     assert (pool.out_dir / "campaign.png").stat().st_size > 0
 
@@ -147,35 +193,36 @@ def test_pool_and_dask_give_identical_tables(campaigns):
 def test_failing_trial_is_reported_and_the_rest_complete(campaigns):
     pool, _ = campaigns
     bad = pool.results[2]
-    assert bad["status"] == "failed"
-    assert bad["seed"] == pool.specs[2].seed
-    assert "no_such_seam" in bad["error"]
-    assert pool.tables["failed"] == [{"index": 2, "seed": bad["seed"], "error": bad["error"]}]
-    assert f"seed {bad['seed']}" in format_report(pool.tables)
+    assert isinstance(bad, TrialFailure) and bad.status == "failed"
+    assert bad.seed == pool.specs[2].seed
+    assert "no_such_seam" in bad.error
+    assert pool.tables["failed"] == [{"index": 2, "seed": bad.seed, "error": bad.error}]
+    assert f"seed {bad.seed}" in format_report(pool.tables)
     for r, spec in zip(pool.results[:2], pool.specs[:2], strict=True):
-        assert r["status"] == "ok"
+        assert r.status == "ok"
         folder = pool.out_dir / spec.name
         assert (folder / "monitor_on" / "log.csv").is_file()
-        assert json.loads((folder / "trial.json").read_text())["index"] == r["index"]
+        assert json.loads((folder / "trial.json").read_text())["index"] == r.index
         assert (folder / "scenario.toml").is_file()
         # The in-loop monitor and its replay on the logged inputs agree.
-        assert r["estimators"]["paper"]["replay_agreement"] > 0.99
+        assert r.estimators["paper"].replay_agreement > 0.99
 
 
 def test_build_tables_selects_table4_and_table5_rows():
     def rec(i, fc, completed, mu):
-        steady = {"updates": 100, "mu": mu, "fc": 4.0, "ft_3n": 3 * mu + 4.0}
-        score = {"trials": 1, "kinds": {k: {"labeled": 1, "detected": 1, "false_positives": 0,
-                                            "false_negatives": 0, "delays": [0.1]}
-                                        for k in ("bunching", "tearing", "sliding")}}
-        return {"status": "ok", "index": i, "category": "fc" if fc else "no-fc",
-                "force_control": fc, "completed": completed, "on_off": None,
-                "estimators": {"paper": {"score": score, "hard_obstructions": 1,
-                                         "hard_obstructions_caught": 1, "source": "x",
-                                         "steady": steady}}}
+        steady = SteadyState(100, mu, 4.0, 3 * mu + 4.0)
+        score = Score.from_dict({"kinds": {k: {"labeled": 1, "detected": 1,
+                                               "false_positives": 0, "false_negatives": 0,
+                                               "delays": [0.1]}
+                                           for k in ("bunching", "tearing", "sliding")}})
+        r = trial_result(i, steady=steady, score=score, category="fc" if fc else "no-fc",
+                         force_control=fc, completed=completed)
+        return replace(r, estimators={"paper": replace(r.estimators["robust"],
+                                                       hard_obstructions=1,
+                                                       hard_obstructions_caught=1)})
 
     results = [rec(0, True, False, 0.3), rec(1, False, True, 0.5), rec(2, False, False, 0.7),
-               {"status": "failed", "index": 3, "seed": 9, "error": "boom"}]
+               TrialFailure(index=3, seed=9, error="boom", traceback="", timing=TrialTiming())]
     t = build_tables(results)
     assert [r["trial"] for r in t["steady"]["paper"]["table4"]] == [0]
     assert [r["trial"] for r in t["steady"]["paper"]["table5"]] == [1]
@@ -186,25 +233,17 @@ def test_build_tables_selects_table4_and_table5_rows():
 def test_an_unfinished_cut_is_a_failure_with_its_reason():
     from mlicut.campaign import _unfinished_reason
 
-    score = {"trials": 1, "kinds": {k: {"labeled": 0, "detected": 0, "false_positives": 0,
-                                        "false_negatives": 0, "delays": []}
-                                    for k in ("bunching", "tearing", "sliding")}}
+    summary = {"aborts": [{"t": 12.0, "condition": 3}, {"t": 20.5, "condition": 3}]}
 
     def rec(i, finished, travel):
-        r = {"status": "ok", "index": i, "category": "fc", "force_control": True,
-             "completed": finished, "finished": finished, "on_off": None,
-             "travel_after_onset_mm": travel,
-             "estimators": {"robust": {"score": score, "hard_obstructions": 0,
-                                       "hard_obstructions_caught": 0, "source": "x",
-                                       "steady": {"mu": None}}}}
-        r["cut_progress_m"], r["planned_end_m"] = (0.16, 0.16) if finished else (0.1, 0.14)
-        summary = {"aborts": [{"t": 12.0, "condition": 3}, {"t": 20.5, "condition": 3}]}
-        r["unfinished_reason"] = None if finished else _unfinished_reason(summary, r, 40.0)
-        return r
+        cut, end = (0.16, 0.16) if finished else (0.1, 0.14)
+        return trial_result(
+            i, finished=finished, completed=finished, cut_progress_m=cut, planned_end_m=end,
+            travel_after_onset_mm=tuple(TravelAfterOnset(k, 5.0, k, mm) for k, mm in travel),
+            unfinished_reason=None if finished else _unfinished_reason(summary, cut, end, 40.0))
 
-    t = build_tables([rec(0, True, [{"kind": "bunching", "travel_mm": 0.4}]),
-                      rec(1, False, [{"kind": "bunching", "travel_mm": 2.6},
-                                     {"kind": "sliding", "travel_mm": 0.2}])])
+    t = build_tables([rec(0, True, [("bunching", 0.4)]),
+                      rec(1, False, [("bunching", 2.6), ("sliding", 0.2)])])
     assert t["counts"]["finished"] == 1
     assert t["unfinished"] == [{"trial": 1, "reason": "cut 100.0 of 140.0 mm when the trial "
                                 "ended at 40 s after 2 aborts; last abort at 20.5 s "
@@ -213,6 +252,63 @@ def test_an_unfinished_cut_is_a_failure_with_its_reason():
     assert "cuts finished: 1 of 2; NOT finished (a failure):" in text
     assert "  trial 1: cut 100.0 of 140.0 mm" in text
     assert "travel after onset, bunching: max 2.6 mm, mean 1.5 mm over 2 anomalies" in text
+
+
+# --- campaign.json: the typed records keep its format -----------------------------------------
+
+def test_a_campaign_json_written_before_typing_reads_and_rewrites_identically():
+    text = OLD_CAMPAIGN.read_text()
+    rec = CampaignRecord.read(OLD_CAMPAIGN)
+    assert json.dumps(json_safe(rec.to_json()), indent=1) + "\n" == text
+    assert all(isinstance(r, TrialResult) for r in rec.results)
+    assert rec.results[1].estimators["robust"].events[0].start == 5.49
+    assert rec.trials[0].category == "fc-excited" and rec.trials[0].force_control
+    # The tables text is the one printed from the records.
+    assert format_report(build_tables(rec.results)) == format_report(rec.tables)
+
+
+def _broken(tmp_path, edit):
+    doc = json.loads(OLD_CAMPAIGN.read_text())
+    edit(doc)
+    path = tmp_path / "campaign.json"
+    path.write_text(json.dumps(doc))
+    return path
+
+
+@pytest.mark.parametrize("edit, field, why", [
+    (lambda d: d["results"][1].update(aborts="one"), "results[2].aborts", "must be an integer"),
+    (lambda d: d["results"][0].pop("labels"), "results[1].labels", "missing"),
+    (lambda d: d["results"][0].update(status="maybe"), "results[1].status", "must be"),
+    (lambda d: d["results"][0]["estimators"]["robust"]["steady"].update(mu="x"),
+     "results[1].estimators.robust.steady.mu", "must be a number"),
+    (lambda d: d["results"][0]["estimators"]["robust"]["score"]["kinds"].pop("tearing"),
+     "results[1].estimators.robust.score.kinds.tearing", "missing"),
+    (lambda d: d["results"][0]["estimators"]["robust"].update(
+        events=[{"kind": "x", "start": 1.0, "end": 1.0}]),
+     "results[1].estimators.robust.events[1].kind", "must be one of"),
+    (lambda d: d["design"].update(colour="red"), "design.colour", "unknown key"),
+    (lambda d: d["trials"][1]["scenario"]["cut"].update(speed=-1.0), "cut.speed", ">="),
+    (lambda d: d.pop("timing"), "timing", "missing"),
+])
+def test_a_bad_campaign_json_is_one_line_naming_file_and_field(tmp_path, edit, field, why):
+    path = _broken(tmp_path, edit)
+    with pytest.raises(InputError) as e:
+        CampaignRecord.read(path)
+    msg = str(e.value)
+    assert str(path) in msg and f"'{field}'" in msg and why in msg, msg
+    assert "\n" not in msg
+
+
+def test_tune_on_a_bad_campaign_json_is_exit_2_and_one_line(tmp_path, capsys):
+    from mlicut.cli import main
+
+    path = _broken(tmp_path, lambda d: d["results"][1].update(log=3))
+    assert main(["tune", "--campaign", str(path.parent), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "'results[2].log'" in err, err
+    path.write_text("{")
+    assert main(["tune", "--campaign", str(path.parent), "--no-progress"]) == 2
+    assert "not a campaign.json" in capsys.readouterr().err
 
 
 def test_evaluate_cli_rejects_bad_options(capsys):

@@ -10,7 +10,6 @@ restructured; if the labelling moves to a helper, point `_trial_with_log` at it)
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pytest
@@ -50,7 +49,7 @@ def hand_made_log(segments: list[tuple[float, float, int, str]], duration: float
 
 
 def _trial_with_log(monkeypatch: pytest.MonkeyPatch, tmp_path: Path,
-                    log: dict[str, np.ndarray]) -> dict[str, Any]:
+                    log: dict[str, np.ndarray]) -> campaign.TrialResult:
     """run_trial on a designed spec, with the simulation replaced by `log`."""
 
     def fake_run_cut(scenario, out_dir, **_kwargs) -> RunResult:
@@ -73,32 +72,32 @@ def test_a_pile_up_running_into_a_wire_is_counted_as_a_hard_obstruction(monkeypa
     log = hand_made_log([(4.0, 5.0, 1, "bunching"), (5.0, 6.5, 1, "hard_obstruction")],
                         duration=9.0, detect=[(4.3, 4.5, 1)])
     rec = _trial_with_log(monkeypatch, tmp_path, log)
-    assert [lab["kind"] for lab in rec["labels"]] == ["bunching"]  # one label ...
-    assert rec["labels"][0]["mechanism"] == "hard_obstruction"  # ... holding the wire
-    scored = rec["estimators"][next(iter(rec["estimators"]))]
-    assert scored["hard_obstructions"] == 1 and scored["hard_obstructions_caught"] == 1
-    assert scored["label_detected"] == [True]
-    assert rec["completed"] is False  # a trial with a wire in it never completes
+    assert [lab.kind for lab in rec.labels] == ["bunching"]  # one label ...
+    assert rec.labels[0].mechanism == "hard_obstruction"  # ... holding the wire
+    scored = rec.estimators[next(iter(rec.estimators))]
+    assert scored.hard_obstructions == 1 and scored.hard_obstructions_caught == 1
+    assert scored.label_detected == (True,)
+    assert rec.completed is False  # a trial with a wire in it never completes
 
 
 def test_a_label_without_a_wire_keeps_the_mechanism_at_its_start(monkeypatch, tmp_path):
     log = hand_made_log([(4.0, 5.0, 1, "sinking"), (7.0, 8.0, 3, "slipping")], duration=9.0)
     rec = _trial_with_log(monkeypatch, tmp_path, log)
-    assert [(lab["kind"], lab["mechanism"]) for lab in rec["labels"]] == [
+    assert [(lab.kind, lab.mechanism) for lab in rec.labels] == [
         ("bunching", "sinking"), ("sliding", "slipping")]
-    scored = rec["estimators"][next(iter(rec["estimators"]))]
-    assert scored["hard_obstructions"] == 0 and scored["hard_obstructions_caught"] == 0
-    assert scored["label_detected"] == [False, False]  # nothing detected: two misses
-    assert scored["score"]["kinds"]["bunching"]["false_negatives"] == 1
+    scored = rec.estimators[next(iter(rec.estimators))]
+    assert scored.hard_obstructions == 0 and scored.hard_obstructions_caught == 0
+    assert scored.label_detected == (False, False)  # nothing detected: two misses
+    assert scored.score.kinds["bunching"].false_negatives == 1
 
 
 def test_a_wire_missed_by_the_monitor_is_counted_and_not_caught(monkeypatch, tmp_path):
     log = hand_made_log([(4.0, 5.5, 1, "hard_obstruction")], duration=9.0,
                         detect=[(8.0, 8.2, 2)])  # a late tearing call: wrong kind, too late
     rec = _trial_with_log(monkeypatch, tmp_path, log)
-    scored = rec["estimators"][next(iter(rec["estimators"]))]
-    assert scored["hard_obstructions"] == 1 and scored["hard_obstructions_caught"] == 0
-    assert scored["score"]["kinds"]["tearing"]["false_positives"] == 1
+    scored = rec.estimators[next(iter(rec.estimators))]
+    assert scored.hard_obstructions == 1 and scored.hard_obstructions_caught == 0
+    assert scored.score.kinds["tearing"].false_positives == 1
 
 
 def test_label_hits_uses_the_prior_window_and_the_kind():

@@ -3,12 +3,18 @@
 from __future__ import annotations
 
 import csv
-import json
 import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
+from mlicut.campaign_records import (
+    CampaignDesign,
+    CampaignRecord,
+    CampaignTiming,
+    Definitions,
+    TrialLabel,
+)
 from mlicut.commands.tune import (
     COMMON_THRESHOLDS,
     aggregate,
@@ -18,6 +24,8 @@ from mlicut.commands.tune import (
     tune,
 )
 from mlicut.monitor import MonitorParams
+
+from tests.test_campaign import trial_result
 
 BUMP = 1.3  # N: every bunching raises F_t by this, below Table II's 1.8 N threshold
 
@@ -43,15 +51,23 @@ def _write_trial(folder: Path, seed: int) -> list[dict]:
     return labels
 
 
+def _write_campaign(folder: Path, results: list, estimator: str = "paper") -> None:
+    """campaign.json of hand-made trial results."""
+    design = CampaignDesign(trials=len(results), seed=0, estimator=estimator,
+                            monitor_overrides={}, compare=False, scheduled={},
+                            definitions=Definitions(50, 0.003, 3.0, 3.0))
+    CampaignRecord(design=design, trials=(), results=tuple(results), tables={},
+                   timing=CampaignTiming(1.0, 1, None, 1.0, 80.0)).write(
+        folder / "campaign.json")
+
+
 @pytest.fixture
 def synthetic_campaign(tmp_path):
     results = []
     for i in range(2):
         labels = _write_trial(tmp_path / f"trial-{i:02d}" / "monitor_on", seed=i)
-        results.append({"status": "ok", "index": i, "seed": i, "labels": labels,
-                        "log": f"trial-{i:02d}/monitor_on/log.csv"})
-    doc = {"design": {"estimator": "paper", "monitor_overrides": {}}, "results": results}
-    (tmp_path / "campaign.json").write_text(json.dumps(doc))
+        results.append(trial_result(i, labels=tuple(TrialLabel(**lab) for lab in labels)))
+    _write_campaign(tmp_path, results)
     return tmp_path
 
 
@@ -106,3 +122,14 @@ def test_pareto_front_and_recommendation_constraint():
     # Set 1 has the best FP + FN but misses the hard obstruction: set 4 is recommended.
     assert recommend(sets, agg) == (4, True)
     assert aggregate(sets, [])["trials"] == 0
+
+
+def test_tune_on_an_all_estimators_campaign_starts_from_the_robust_detector(
+        synthetic_campaign, tmp_path):
+    """`evaluate --estimator all` flies the robust detector (paper and kalman replayed);
+    tune took the design's "all" for an estimator name and could not start."""
+    doc = CampaignRecord.read(synthetic_campaign)
+    _write_campaign(synthetic_campaign, list(doc.results), estimator="all")
+    s = tune(synthetic_campaign, tmp_path / "t", n_sets=5, workers=0, plot=False,
+             show_progress=False)
+    assert s["base"][0]["estimator"] == "robust"

@@ -139,8 +139,8 @@ def run(args: argparse.Namespace) -> int:
     print()
     for line in targets_text(res.tables):
         print(line)
-    tm = res.doc["timing"]
-    print(f"{len(res.results)} trials ({tm['simulated_s']:.0f} s simulated with the monitor) in "
+    print(f"{len(res.results)} trials ({res.doc.timing.simulated_s:.0f} s simulated with "
+          f"the monitor) in "
           f"{res.wall_s:.1f} s wall")
     print(f"wrote {out}/ (campaign.json, tables.txt, campaign.png, trial-*/)")
     return 1 if res.tables["failed"] else 0

@@ -46,10 +46,12 @@ import json
 import math
 import time
 from collections.abc import Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from mlicut.campaign_records import TrialFailure, TrialResult
 from mlicut.options import Range
 
 KINDS = ("bunching", "tearing", "sliding")
@@ -137,23 +139,40 @@ def _params(d: dict[str, Any]):
 
 # --- one trial (runs in a worker) --------------------------------------------------------
 
-def tune_trial(task: dict[str, Any]) -> dict[str, Any]:
+@dataclass(frozen=True)
+class ReplayCounts:
+    """What replaying every parameter set on one trial's log gave (`tune_trial`)."""
+
+    index: int  # the trial's index in the campaign
+    seed: int | None  # its scenario's seed
+    counts: list[list[list[int]]]  # (sets, 3 kinds, 3): [labeled, FP, FN] per kind
+    hard_caught: list[int]  # per set, hard obstructions caught
+    hard_total: int  # hard obstructions labeled in the trial
+    samples: int  # samples replayed
+    task_wall_s: float | None = None  # s, the task in its worker
+
+    status = "ok"
+
+    def with_task_wall(self, seconds: float) -> ReplayCounts:
+        """A copy with the task's wall time (s) (`mlicut.campaign.execute`)."""
+        return replace(self, task_wall_s=seconds)
+
+
+def tune_trial(task: dict[str, Any]) -> ReplayCounts:
     """Replay every parameter set on one trial's log; per set the per-kind counts.
 
-    Task keys: ``index``, ``log`` (path to log.csv with t, f_t, f_n, speed), ``labels``
-    (dicts with kind, start, end and optional mechanism), ``params`` (dicts).
-    Returns ``counts`` as a (sets, 3 kinds, 3) nested list of [labeled, FP, FN] and
-    ``hard_caught`` per set with ``hard_total``.
+    Task keys: ``index``, ``seed``, ``log`` (path to log.csv with t, f_t, f_n, speed),
+    ``labels`` (the trial's TrialLabels), ``params`` (dicts).
     """
     from mlicut.campaign import PRIOR, label_hits
     from mlicut.monitor.batch import run_monitor_batch
-    from mlicut.monitor.scoring import Label, events_from_conditions, score
+    from mlicut.monitor.scoring import events_from_conditions, score
     from mlicut.run_log import read_log
 
     log = read_log(Path(task["log"]))
     t = log["t"]
-    labels = [Label(x["kind"], float(x["start"]), float(x["end"])) for x in task["labels"]]
-    hard = np.array([x.get("mechanism") == "hard_obstruction" for x in task["labels"]],
+    labels = [lab.label for lab in task["labels"]]
+    hard = np.array([lab.mechanism == "hard_obstruction" for lab in task["labels"]],
                     dtype=bool)
     params = [_params(d) for d in task["params"]]
     counts = np.zeros((len(params), 3, 3), dtype=np.int32)
@@ -170,30 +189,31 @@ def tune_trial(task: dict[str, Any]) -> dict[str, Any]:
             if hard.any():
                 hits = np.array(label_hits(events, labels), dtype=bool)
                 hard_caught[a + j] = int(hits[hard].sum())
-    return {"status": "ok", "index": task["index"], "counts": counts.tolist(),
-            "hard_caught": hard_caught.tolist(), "hard_total": int(hard.sum()),
-            "samples": int(len(t))}
+    return ReplayCounts(index=task["index"], seed=task.get("seed"), counts=counts.tolist(),
+                        hard_caught=hard_caught.tolist(), hard_total=int(hard.sum()),
+                        samples=int(len(t)))
 
 
 # --- aggregation ------------------------------------------------------------------------
 
-def aggregate(sets: list[dict[str, Any]], results: list[dict[str, Any]]) -> dict[str, Any]:
+def aggregate(sets: list[dict[str, Any]],
+              results: Sequence[ReplayCounts | TrialFailure]) -> dict[str, Any]:
     """Sum the per-trial counts: per set, per kind counts, FP/FN rates, hard obstructions."""
-    ok = [r for r in results if r["status"] == "ok"]
+    ok = [r for r in results if isinstance(r, ReplayCounts)]
     counts = np.zeros((len(sets), 3, 3), dtype=np.int64)
     hard_caught = np.zeros(len(sets), dtype=np.int64)
     hard_total = 0
     for r in ok:
-        counts += np.asarray(r["counts"], dtype=np.int64)
-        hard_caught += np.asarray(r["hard_caught"], dtype=np.int64)
-        hard_total += r["hard_total"]
+        counts += np.asarray(r.counts, dtype=np.int64)
+        hard_caught += np.asarray(r.hard_caught, dtype=np.int64)
+        hard_total += r.hard_total
     labeled = counts[:, :, 0].sum(axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
         fp_rate = np.where(labeled > 0, counts[:, :, 1].sum(axis=1) / labeled, np.nan)
         fn_rate = np.where(labeled > 0, counts[:, :, 2].sum(axis=1) / labeled, np.nan)
     return {"counts": counts, "fp_rate": fp_rate, "fn_rate": fn_rate,
             "hard_caught": hard_caught, "hard_total": hard_total, "trials": len(ok),
-            "failed": [r for r in results if r["status"] != "ok"]}
+            "failed": [r for r in results if isinstance(r, TrialFailure)]}
 
 
 def pareto_front(fp: np.ndarray, fn: np.ndarray) -> list[int]:
@@ -326,29 +346,28 @@ def tune(campaign_dir: Path, out: Path, *, n_sets: int = 1000, seed: int = 0,
          scheduler: str | None = None, plot: bool = True,
          show_progress: bool = True) -> dict[str, Any]:
     """Run the sweep on a campaign folder and write the outputs (module docstring)."""
-    from mlicut.campaign import Progress, execute, load_campaign
+    from mlicut.campaign import IN_LOOP_AND_REPLAYED, Progress, execute, load_campaign
     from mlicut.monitor.errors import InputError
     from mlicut.run_log import json_safe
 
     doc = load_campaign(campaign_dir)
-    design = doc.get("design", {})
-    loop_est = design.get("estimator", "paper")
-    loop_est = "paper" if loop_est == "both" else loop_est
-    base = {k: v for k, v in design.get("monitor_overrides", {}).items()}
+    # The estimator in the loop: "all" flew the robust detector, "both" the paper's.
+    loop_est = IN_LOOP_AND_REPLAYED.get(doc.design.estimator, (doc.design.estimator,))[0]
+    base = dict(doc.design.monitor_overrides)
     base["estimator"] = loop_est
     ests = {"both": ("paper", "kalman"), None: (loop_est,)}.get(estimator, (estimator,))
     sets = parameter_sets(base, n_sets, seed, ests)
-    trials = [r for r in doc.get("results", []) if r.get("status") == "ok" and r.get("log")]
+    trials = [r for r in doc.results if isinstance(r, TrialResult) and r.log]
     if not trials:
         raise InputError("no completed trials with a log in this campaign",
                          path=Path(campaign_dir))
     tasks = []
     for r in trials:
-        log = Path(campaign_dir) / r["log"]
+        log = Path(campaign_dir) / r.log
         if not log.is_file():
             raise InputError("log of a completed trial is missing", path=log)
-        tasks.append({"index": r["index"], "seed": r.get("seed"), "log": str(log),
-                      "labels": r.get("labels", []), "params": sets})
+        tasks.append({"index": r.index, "seed": r.seed, "log": str(log),
+                      "labels": r.labels, "params": sets})
     t0 = time.perf_counter()
     results = execute(tune_trial, tasks, workers=workers, scheduler=scheduler,
                       progress=Progress(len(tasks), "trials replayed", enabled=show_progress))
@@ -374,7 +393,7 @@ def tune(campaign_dir: Path, out: Path, *, n_sets: int = 1000, seed: int = 0,
     write_params_toml(out / "params.toml", sets[best], note)
     summary = {
         "campaign": str(campaign_dir), "sets": len(sets), "trials": agg["trials"],
-        "failed": [{"index": r["index"], "error": r.get("error")} for r in agg["failed"]],
+        "failed": [{"index": r.index, "error": r.error} for r in agg["failed"]],
         "fn_weight": fn_weight, "seed": seed, "wall_s": round(wall, 2),
         "base": [rows[i] for i in base_idx], "recommended": rows[best],
         "recommended_catches_all_hard": all_hard,
