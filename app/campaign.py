@@ -13,6 +13,12 @@ Pieces, each usable alone (no pydrake at import time; trials import it in their 
   without it up to the first labeled onset + the measuring horizon, optionally replay the
   kalman estimator on the recorded log, and reduce everything to a JSON-able record
   (also written as ``trial.json`` in the trial folder as soon as it is known).
+- **Fault trials** (:func:`design_fault_trials`, ``mlicut evaluate --faults``): one trial
+  per injectable sensor fault, appended after the paper's trials; :func:`fault_hold`
+  measures from the log whether the motion gate held within ``FAULT_HOLD_LIMIT`` (20 ms)
+  of the fault's onset, and a miss is a failure in their own table.
+- **Records**: a trial's result is a typed :class:`~mlicut.campaign_records.TrialResult`,
+  campaign.json a :class:`~mlicut.campaign_records.CampaignRecord` (mlicut.campaign_records).
 - **Aggregation** (:func:`build_tables`, :func:`format_report`, :func:`plot_campaign`):
   Table III (per kind labeled / FP / FN, the overall FP and FN rates), Tables IV and V
   (steady-state estimates), the monitor-on versus monitor-off travel and peak force after
@@ -75,6 +81,7 @@ from mlicut.campaign_records import (
     CampaignTiming,
     Definitions,
     EstimatorResult,
+    FaultHold,
     OnOffComparison,
     SteadyState,
     TravelAfterOnset,
@@ -104,6 +111,7 @@ from mlicut.systems.mli_contact_config import (
     SCORED_KIND,
     AnomalySpec,
 )
+from mlicut.systems.sensor_faults import FAULT_KINDS, BiasStep, FaultWindow, Saturation
 
 # --- definitions (see the module docstring) -------------------------------------------
 MIN_UPDATES = 50  # estimator updates (samples) for a steady state to exist
@@ -163,6 +171,19 @@ IN_LOOP_AND_REPLAYED: dict[str, tuple[str, tuple[str, ...]]] = {
     "all": ("robust", ("paper", "kalman")),
     "both": ("paper", ("kalman",)),
 }
+
+
+# --- fault trials (evaluate --faults; issue 10) -------------------------------------------
+# One trial per injectable sensor fault, appended after the paper's trials (indices from
+# len(paper trials) on), so the paper trials, their seeds and their tables are unchanged.
+# Each is the clean force-control push cut of design slot FAULT_BASE_SLOT (no anomalies)
+# with one fault during cutting; a fault the gate does not hold within FAULT_HOLD_LIMIT of
+# its onset is a failure in the tables.
+FAULT_TRIAL_KINDS = FAULT_KINDS
+FAULT_BASE_SLOT = 12  # force control, compression, no special flavour
+FAULT_HOLD_LIMIT = 0.020  # s, from the fault's onset to the gate latched
+FAULT_AFTER = (1.0, 2.0)  # s of cutting before the fault's onset
+FAULT_TAIL = 2.0  # s simulated after the onset: the hold, and the ground's reaction to it
 
 
 def _trial_rng(campaign_seed: int, index: int) -> np.random.Generator:
@@ -284,6 +305,70 @@ def _design_one(i: int, campaign_seed: int, max_duration: float,
     return TrialSpec(index=i, seed=seed, force_control=fc, excitation=excite,
                      strategy=strategy, flavour=flavour, scenario=scenario,
                      notes=tuple(notes))
+
+
+def design_fault_trials(first_index: int, seed: int = 0, *,
+                        max_duration: float = MAX_DURATION) -> list[TrialSpec]:
+    """The fault trials (one per FAULT_TRIAL_KINDS), indices from `first_index`,
+    deterministic in (first_index, seed).
+
+    Each is design slot FAULT_BASE_SLOT's cut for the campaign seed without anomalies, with
+    its own scenario seed and one sensor fault: its onset 1-2 s into the cut, then a 0.5 s
+    dropout or stuck reading, a 20-50 ms NaN burst, 0.2 s at the rails, or a 1 s bias step
+    of 2-4 N raising F_t (a phantom bunching: no health check can tell it from a real
+    force). The trial ends FAULT_TAIL s after the onset (or at `max_duration`).
+    """
+    base = _design_one(FAULT_BASE_SLOT, seed, max_duration, max_anomalies=0)
+    specs = []
+    for k, kind in enumerate(FAULT_TRIAL_KINDS):
+        i = first_index + k
+        # Apart from paper trial i's stream (--trials above 22 designs one with index i).
+        rng = np.random.default_rng([int(seed), int(i), 0x666C74])
+        # On a 100 Hz sample instant: the fault's first affected sample is its onset.
+        onset = round(LEAD_TIME + float(rng.uniform(*FAULT_AFTER)), 2)
+        fault: FaultWindow | BiasStep | Saturation
+        if kind in ("dropout", "stuck"):
+            fault = FaultWindow(onset, 0.5)
+        elif kind == "nan":
+            fault = FaultWindow(onset, round(float(rng.uniform(0.02, 0.05)), 3))
+        elif kind == "saturation":
+            fault = Saturation(onset, 0.2)
+        else:  # bias_step: on the tangential axis, -x of T (F_t = -f_x)
+            fault = BiasStep(onset, (-round(float(rng.uniform(2.0, 4.0)), 3), 0.0, 0.0), 1.0)
+        scenario_seed = int(rng.integers(1, 2**31 - 1))
+        sc = base.scenario
+        sc = replace(sc, name=f"campaign-{i:02d}-{kind}", seed=scenario_seed,
+                     duration=float(min(max_duration, math.ceil(onset + FAULT_TAIL))),
+                     sensor=replace(sc.sensor, **{kind: (fault,)}),
+                     source=f"<campaign seed {seed} fault trial {i}>")
+        specs.append(replace(base, index=i, seed=scenario_seed, scenario=sc, fault=kind))
+    return specs
+
+
+def fault_hold(t: np.ndarray, sensor_fault: np.ndarray, gate_latched: np.ndarray,
+               kind: str, limit: float = FAULT_HOLD_LIMIT) -> FaultHold:
+    """Whether the gate held the motion within `limit` (s) of a sensor fault's onset,
+    from the log's rows (times `t` in s, the sensor's fault truth, the gate's latch).
+
+    The fault truth is that of the sensor's last sample, so the onset is the fault's first
+    affected sample. A row holds the state just before its instant's updates, so an onset
+    first seen in row i happened in [t[i-1], t[i]) (at t[i-1] when the rows fall on the
+    sample instants, as in mlicut's logs) and a latch first seen in row j in
+    [t[j-1], t[j]): the hold time is measured as t[j] - t[i-1], an upper bound on the true
+    delay (up to one row of slack, never in the fault's favour). A gate already latched at
+    the onset counts as held at row i; a fault never seen in the log is a failure.
+    """
+    faulty = np.flatnonzero(np.asarray(sensor_fault) != 0)
+    if not len(faulty):
+        return FaultHold(kind=kind, onset_s=None, hold_s=None, limit_s=limit, held=False)
+    i = int(faulty[0])
+    onset = float(t[i - 1] if i > 0 else t[i])
+    latched = np.flatnonzero(np.asarray(gate_latched)[i:] > 0.5)
+    if not len(latched):
+        return FaultHold(kind=kind, onset_s=onset, hold_s=None, limit_s=limit, held=False)
+    hold = round(float(t[i + int(latched[0])]) - onset, 6)  # without the float noise
+    return FaultHold(kind=kind, onset_s=onset, hold_s=hold, limit_s=limit,
+                     held=hold <= limit + 1e-9)
 
 
 def _anomaly(kind: str, at: float, duration: float, gradual: bool,
@@ -600,7 +685,7 @@ def run_trial(task: dict[str, Any]) -> TrialResult:
     log), optional ``bag`` (also write the monitored run as ``monitor_on.mcap``).
     """
     from mlicut.monitor import MonitorParams, run_monitor
-    from mlicut.run_log import json_safe, labels_from_truth
+    from mlicut.run_log import json_safe, labels_from_truth, plant_time
     from mlicut.simulate import run_cut
 
     spec: TrialSpec = task["spec"]
@@ -697,7 +782,9 @@ def run_trial(task: dict[str, Any]) -> TrialResult:
         finished=finished, completed=finished and "hard_obstruction" not in mechanisms,
         unfinished_reason=None if finished else _unfinished_reason(
             on.summary, cut_progress, planned_end, scenario.duration),
-        travel_after_onset_mm=travel, on_off=on_off)
+        travel_after_onset_mm=travel, on_off=on_off,
+        fault=fault_hold(plant_time(log), log["sensor_fault"], log["gate_latched"],
+                         spec.fault) if spec.fault else None)
     (out / "trial.json").write_text(json.dumps(json_safe(rec.to_json()), indent=2) + "\n")
     return rec
 
@@ -749,7 +836,8 @@ def run_campaign(out_dir: Path, *, trials: int = PAPER_TRIALS, seed: int = 0,
                  scheduler: str | None = None, estimator: str = "robust",
                  monitor_overrides: dict[str, Any] | None = None, compare: bool = True,
                  show_progress: bool = True, plots: bool = True,
-                 max_duration: float = MAX_DURATION, bag: bool = False) -> CampaignResult:
+                 max_duration: float = MAX_DURATION, bag: bool = False,
+                 faults: bool = False) -> CampaignResult:
     """Design (unless `specs` is given), run, score and write a campaign into `out_dir`.
 
     Writes ``campaign.json`` (design, per-trial records, tables, timing), ``tables.txt``
@@ -762,11 +850,14 @@ def run_campaign(out_dir: Path, *, trials: int = PAPER_TRIALS, seed: int = 0,
             kalman replayed; see the module docstring).
         monitor_overrides: MonitorParams fields applied to every trial (e.g. a tuned set).
         compare: also fly every trial without the monitor (truncated; module docstring).
+        faults: append the fault trials (:func:`design_fault_trials`) after the others.
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     if specs is None:
         specs = design_trials(trials, seed, max_duration=max_duration)
+    if faults:
+        specs = list(specs) + design_fault_trials(len(specs), seed, max_duration=max_duration)
     overrides = dict(monitor_overrides or {})
     # "all": the robust detector in the loop, the paper's monitor (RLS and kalman) replayed
     # on the same logs; "both" (the earlier campaigns'): paper in the loop, kalman replayed.
@@ -792,7 +883,7 @@ def run_campaign(out_dir: Path, *, trials: int = PAPER_TRIALS, seed: int = 0,
             compare=compare, scheduled=scheduled_counts(specs),
             definitions=Definitions(min_updates=MIN_UPDATES,
                                     complete_tolerance_m=COMPLETE_TOL, f_n_ref_N=F_N_REF,
-                                    prior_s=PRIOR)),
+                                    prior_s=PRIOR), faults=faults),
         trials=tuple(specs), results=tuple(results), tables=tables,
         timing=CampaignTiming(
             wall_s=round(wall, 2), workers=n_workers, scheduler=scheduler,
@@ -815,6 +906,10 @@ def load_campaign(path: Path) -> CampaignRecord:
 
 def build_tables(results: Sequence[TrialOutcome]) -> dict[str, Any]:
     """Tables III-V and the on/off comparison from trial records (sorted by index)."""
+    # Fault trials have their own table; every other table is the paper trials' alone
+    # (a fault trial that failed to simulate is counted and listed with the others).
+    faulted = [r for r in results if isinstance(r, TrialResult) and r.fault is not None]
+    results = [r for r in results if not (isinstance(r, TrialResult) and r.fault is not None)]
     ok = [r for r in results if isinstance(r, TrialResult)]
     failed = [{"index": r.index, "seed": r.seed, "error": r.error}
               for r in results if isinstance(r, TrialFailure)]
@@ -864,10 +959,13 @@ def build_tables(results: Sequence[TrialOutcome]) -> dict[str, Any]:
     for r in ok:
         for a in r.travel_after_onset_mm:
             travel.setdefault(a.mechanism, []).append(a.travel_mm)
-    return {"table3": table3, "steady": steady, "on_off": on_off, "failed": failed,
-            "counts": counts, "not_reached": not_reached,
-            "unreached_trials": unreached_trials, "unfinished": unfinished,
-            "travel_after_onset_mm": travel}
+    tables = {"table3": table3, "steady": steady, "on_off": on_off, "failed": failed,
+              "counts": counts, "not_reached": not_reached,
+              "unreached_trials": unreached_trials, "unfinished": unfinished,
+              "travel_after_onset_mm": travel}
+    if faulted:  # only then: a campaign without fault trials keeps its tables
+        tables["faults"] = [dict(r.fault.to_json(), trial=r.index) for r in faulted]
+    return tables
 
 
 def _f(x: float | None, fmt: str) -> str:
@@ -917,6 +1015,7 @@ def format_report(tables: dict[str, Any]) -> str:
             for r in rows:
                 lines.append(f"  {r['trial']:5d} {r['category']:>10s} {r['updates']:8d} "
                              f"{r['mu']:10.2f} {r['fc']:10.2f} {r['ft_3n']:8.2f}")
+    lines.extend(_fault_lines(tables.get("faults")))
     rows = tables["on_off"]
     lines.append("")
     lines.append("Monitor on vs off, first labeled anomaly of each trial (over the horizon "
@@ -938,6 +1037,26 @@ def format_report(tables: dict[str, Any]) -> str:
                      f"{mean['peak_N_on']:.2f} N vs {mean['peak_N_off']:.2f} N "
                      f"({len(paired)} trials)")
     return "\n".join(lines)
+
+
+def _fault_lines(faults: list[dict[str, Any]] | None) -> list[str]:
+    """The fault trials' table: per trial whether the gate held within the limit."""
+    if not faults:
+        return []
+    held = sum(f["held"] for f in faults)
+    limit_ms = 1000 * faults[0]["limit_s"]
+    lines = ["", f"Sensor-fault trials: the gate held {held} of {len(faults)} faults within "
+                 f"{limit_ms:g} ms of the onset"
+             + ("" if held == len(faults) else "; NOT held (a failure):"),
+             f"  {'trial':>5s} {'fault':>10s} {'onset':>6s} {'hold (ms)':>9s}  verdict"]
+    for f in faults:
+        hold = "-" if f["hold_s"] is None else f"{1000 * f['hold_s']:9.0f}"
+        onset = "-" if f["onset_s"] is None else f"{f['onset_s']:6.2f}"
+        why = ("held" if f["held"] else "FAILED: " + (
+            "fault not in the log" if f["onset_s"] is None else
+            "never held" if f["hold_s"] is None else f"held after {limit_ms:g} ms"))
+        lines.append(f"  {f['trial']:5d} {f['kind']:>10s} {onset:>6s} {hold:>9s}  {why}")
+    return lines
 
 
 def plot_campaign(path: Path, results: Sequence[TrialOutcome],

@@ -28,6 +28,7 @@ from mlicut.monitor.conditions import ANOMALY_KINDS
 from mlicut.monitor.config import construct, load, load_fields, param
 from mlicut.monitor.errors import InputError
 from mlicut.monitor.scoring import Event, KindScore, Label, Score
+from mlicut.systems.sensor_faults import FAULT_KINDS
 
 CATEGORIES = ("fc-excited", "fc", "no-fc")
 IN_THE_LOOP = "in the loop"  # EstimatorResult.source of the monitor that flew the trial
@@ -277,6 +278,22 @@ class TrialTiming:
 
 
 @dataclass(frozen=True)
+class FaultHold:
+    """Whether the motion gate held the robot after a fault trial's sensor fault, measured
+    from the log (``mlicut.campaign.fault_hold``)."""
+
+    kind: str = param(choices=FAULT_KINDS)  # the injected fault
+    onset_s: float | None = param(unit="s")  # None: the fault never showed in the log
+    hold_s: float | None = param(unit="s")  # from the onset to the gate latched; None: never
+    limit_s: float = param(unit="s")  # held within this = passed
+    held: bool = param()  # hold_s <= limit_s
+
+    def to_json(self) -> dict[str, Any]:
+        """JSON form."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+
+@dataclass(frozen=True)
 class TrialResult:
     """One completed trial (``trial.json``; an element of campaign.json's ``results``)."""
 
@@ -303,6 +320,8 @@ class TrialResult:
     unfinished_reason: str | None = param()
     travel_after_onset_mm: tuple[TravelAfterOnset, ...] = param()
     on_off: OnOffComparison | None = param()
+    # A fault trial's sensor fault and whether the gate held it (written only then).
+    fault: FaultHold | None = param(None)
 
     status = "ok"
 
@@ -313,7 +332,7 @@ class TrialResult:
 
     def to_json(self) -> dict[str, Any]:
         """JSON form."""
-        return {
+        out = {
             "status": self.status, "index": self.index, "seed": self.seed,
             "name": self.name, "category": self.category,
             "force_control": self.force_control, "excitation": self.excitation,
@@ -329,6 +348,9 @@ class TrialResult:
             "travel_after_onset_mm": [a.to_json() for a in self.travel_after_onset_mm],
             "on_off": None if self.on_off is None else self.on_off.to_json(),
         }
+        if self.fault is not None:
+            out["fault"] = self.fault.to_json()
+        return out
 
     @classmethod
     def from_json(cls, data: Any, *, source: object = None, name: str = "") -> TrialResult:
@@ -401,6 +423,7 @@ class TrialSpec:
     flavour: str
     scenario: Scenario
     notes: tuple[str, ...] = ()
+    fault: str = ""  # a fault trial's injected sensor fault (FAULT_KINDS); "" a paper trial
 
     @property
     def name(self) -> str:
@@ -415,10 +438,11 @@ class TrialSpec:
         return "no-fc"
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON form (the scenario as nested tables)."""
+        """JSON form (the scenario as nested tables; ``fault`` only for a fault trial)."""
         return {"index": self.index, "name": self.name, "seed": self.seed,
                 "category": self.category, "strategy": self.strategy,
-                "flavour": self.flavour, "notes": list(self.notes),
+                "flavour": self.flavour, "notes": list(self.notes)} | (
+                    {"fault": self.fault} if self.fault else {}) | {
                 "scenario": scenario_to_dict(self.scenario)}
 
     to_json = to_dict
@@ -433,7 +457,7 @@ class TrialSpec:
         scenario = scenario_from_dict(d.scenario, source=f"{source} {_join(name, 'scenario')}")
         return cls(index=d.index, seed=d.seed, force_control=d.category != "no-fc",
                    excitation=d.category == "fc-excited", strategy=d.strategy,
-                   flavour=d.flavour, scenario=scenario, notes=d.notes)
+                   flavour=d.flavour, scenario=scenario, notes=d.notes, fault=d.fault)
 
 
 @dataclass(frozen=True)
@@ -446,6 +470,7 @@ class _TrialSpecJSON:
     flavour: str = param()
     notes: tuple[str, ...] = param()
     scenario: dict[str, Any] = param()
+    fault: str = param("", choices=("",) + FAULT_KINDS)
 
 
 @dataclass(frozen=True)
@@ -473,12 +498,14 @@ class CampaignDesign:
     compare: bool = param()  # the monitor-off runs were flown
     scheduled: dict[str, int] = param()  # scheduled anomalies per scored kind
     definitions: Definitions = param()
+    faults: bool = param(False)  # fault trials appended (evaluate --faults)
 
     def to_json(self) -> dict[str, Any]:
-        """JSON form."""
+        """JSON form (``faults`` only when they were flown)."""
         return {"trials": self.trials, "seed": self.seed, "estimator": self.estimator,
                 "monitor_overrides": dict(self.monitor_overrides), "compare": self.compare,
-                "scheduled": dict(self.scheduled), "definitions": self.definitions.to_json()}
+                "scheduled": dict(self.scheduled), "definitions": self.definitions.to_json()
+                } | ({"faults": True} if self.faults else {})
 
 
 @dataclass(frozen=True)

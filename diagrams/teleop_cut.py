@@ -261,6 +261,7 @@ def make_teleop_cut(*, scenario: Scenario, monitor_enabled: bool = True, meshcat
         "gate_latched": orbit.gate.get_latched_output_port(),
         "operator_phase": ground.operator.get_phase_output_port(),
         "uplink_outage": link.uplink.get_link_outage_output_port(),
+        "sensor_fault": orbit.sensor.get_fault_truth_output_port(),
     })
     if meshcat is not None:
         _add_visualization(builder, scene_graph, meshcat, seam, scenario, ground, orbit)

@@ -36,8 +36,11 @@ TRUE_FORCE_COLUMNS = ("f_x_true", "f_y_true", "f_z_true")  # on the blade, frame
 # time, which becomes the row's `t`.
 MONITOR_COLUMNS = ("condition", "abort", "f_t", "f_n", "f_t_hat", "residual", "mu_hat",
                    "fc_hat", "slope", "updated", "reason", "speed")
+# sensor_fault: the injected sensor fault acting on the monitor's last sample (ForceSensor's
+# fault_truth: 0 healthy, else systems/sensor_faults.py's FAULT_KINDS.index(kind) + 1); logs
+# written before it have no such column, and readers treat it as optional.
 EXTRA_COLUMNS = ("truth_kind", "truth_mechanism", "cut_progress", "gate_latched",
-                 "operator_phase", "uplink_outage")
+                 "operator_phase", "uplink_outage", "sensor_fault")
 LOG_GROUPS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("tip_state_S", TIP_COLUMNS),
     ("cutter_force_T", TRUE_FORCE_COLUMNS),
@@ -47,6 +50,7 @@ LOG_GROUPS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("gate_latched", EXTRA_COLUMNS[3:4]),
     ("operator_phase", EXTRA_COLUMNS[4:5]),
     ("uplink_outage", EXTRA_COLUMNS[5:6]),
+    ("sensor_fault", EXTRA_COLUMNS[6:7]),
 )
 LOGGED = tuple(c for _, cols in LOG_GROUPS for c in cols)  # the logged vector's entries
 LOGGED_T_SAMPLE = LOGGED.index("t_sample")
@@ -57,4 +61,4 @@ LOGGED_T_SAMPLE = LOGGED.index("t_sample")
 COLUMNS = ("t",) + tuple(c for c in LOGGED if c != "t_sample") + ("t_log",)
 INTEGER_COLUMNS = frozenset({"condition", "abort", "updated", "reason", "truth_kind",
                              "truth_mechanism", "gate_latched", "operator_phase",
-                             "uplink_outage"})
+                             "uplink_outage", "sensor_fault"})

@@ -30,6 +30,7 @@ from mlicut.campaign_records import (
     TravelAfterOnset,
     TrialFailure,
     TrialResult,
+    TrialSpec,
     TrialTiming,
 )
 from mlicut.diagrams.scenario import scenario_from_dict
@@ -508,3 +509,100 @@ def test_worker_killed_mid_campaign_costs_only_its_trial(campaigns, tmp_path):
     res = box["res"]
     assert res.tables == pool.tables
     assert _strip_timing(res.results) == _strip_timing(pool.results)
+
+
+# --- fault trials (issue 10): the gate holds a sensor fault within 20 ms ------------------------
+
+def _rows(hold_after_s, *, fault_from=5.0, dt=0.01, end=6.0):
+    """Log rows every `dt`: the sensor's fault truth from `fault_from` (the row that first
+    shows it), the gate latched from `fault_from + hold_after_s - dt` (None: never)."""
+    t = np.round(np.arange(4.0, end, dt), 6)
+    truth = (t >= fault_from - 1e-9).astype(float) * 3  # nan's code
+    latched = np.zeros_like(t)
+    if hold_after_s is not None:
+        latched[t >= fault_from + hold_after_s - dt - 1e-9] = 1.0
+    return t, truth, latched
+
+
+def test_fault_hold_at_10_ms_passes_and_at_30_ms_fails():
+    from mlicut.campaign import fault_hold
+
+    held = fault_hold(*_rows(0.010), "nan")
+    assert held.onset_s == pytest.approx(4.99)  # the last row before the fault showed
+    assert held.hold_s == pytest.approx(0.010) and held.held
+    late = fault_hold(*_rows(0.030), "nan")
+    assert late.hold_s == pytest.approx(0.030) and not late.held
+    assert fault_hold(*_rows(0.020), "nan").held  # the limit itself holds
+    never = fault_hold(*_rows(None), "nan")
+    assert never.onset_s == pytest.approx(4.99) and never.hold_s is None and not never.held
+    t, truth, latched = _rows(0.010)
+    unseen = fault_hold(t, np.zeros_like(truth), latched, "nan")
+    assert unseen.onset_s is None and not unseen.held
+
+
+def test_a_missed_fault_is_a_failure_in_the_tables_and_the_paper_tables_stay():
+    from mlicut.campaign import fault_hold
+    from mlicut.commands.evaluate import targets_text
+
+    paper = [trial_result(0), trial_result(1)]
+    faults = [trial_result(2, fault=fault_hold(*_rows(0.010), "dropout")),
+              trial_result(3, fault=fault_hold(*_rows(0.030), "bias_step"))]
+    t = build_tables(paper + faults)
+    assert build_tables(paper) == {k: v for k, v in t.items() if k != "faults"}
+    text = format_report(t)
+    assert "the gate held 1 of 2 faults within 20 ms of the onset; NOT held (a failure):" in text
+    assert "      2    dropout   4.99        10  held" in text
+    assert "      3  bias_step   4.99        30  FAILED: held after 20 ms" in text
+    assert "faults" not in build_tables(paper) and "Sensor-fault" not in format_report(
+        build_tables(paper))
+    assert targets_text(t)[-1] == "targets (sensor faults): held within 20 ms 1 of 2 NOT met"
+    # The fault outcome is in the record's JSON, and only in a fault trial's.
+    assert "fault" not in paper[0].to_json()
+    assert TrialResult.from_json(faults[1].to_json()) == faults[1]
+
+
+def test_fault_trials_are_appended_deterministic_and_leave_the_paper_trials_alone():
+    from mlicut.campaign import FAULT_TRIAL_KINDS, design_fault_trials
+    from mlicut.systems.sensor_faults import SensorFaultSchedule
+
+    paper = design_trials(22, seed=0)
+    faults = design_fault_trials(22, seed=0)
+    assert faults == design_fault_trials(22, seed=0)
+    assert faults != design_fault_trials(22, seed=1)
+    assert [s.fault for s in faults] == list(FAULT_TRIAL_KINDS)
+    assert [s.index for s in faults] == list(range(22, 27))
+    assert design_trials(22, seed=0) == paper  # designing them changes nothing else
+    for s in faults:
+        sc = s.scenario
+        assert not sc.anomalies and s.force_control
+        (fault,) = SensorFaultSchedule.from_spec(sc.sensor).faults
+        assert fault.kind == s.fault and fault.end < sc.duration
+        assert sc.duration <= MAX_DURATION
+        back = TrialSpec.from_json(json.loads(json.dumps(s.to_json())))
+        assert back == replace(s, scenario=replace(s.scenario, source=back.scenario.source))
+    assert "fault" not in paper[0].to_json()
+
+
+@pytest.mark.slow
+def test_a_nan_burst_trial_end_to_end(tmp_path):
+    """A NaN burst in the cut: the log carries the sensor's fault truth, the monitor FAULTs
+    and the gate holds within 20 ms of the onset."""
+    from mlicut.campaign import design_fault_trials, run_trial
+    from mlicut.run_log import read_log
+    from mlicut.systems.sensor_faults import FAULT_KINDS
+
+    spec = next(s for s in design_fault_trials(22, seed=0) if s.fault == "nan")
+    rec = run_trial({"index": spec.index, "seed": spec.seed, "spec": spec,
+                     "out_dir": str(tmp_path / spec.name), "compare": True})
+    log = read_log(tmp_path / rec.log)
+    burst = spec.scenario.sensor.nan[0]
+    shown = log["t_log"][log["sensor_fault"] != 0]
+    assert set(log["sensor_fault"][log["sensor_fault"] != 0]) == {FAULT_KINDS.index("nan") + 1}
+    # Rows show the state before their instant: the burst's first sample (its start, on
+    # the 100 Hz grid) appears one row later.
+    assert shown[0] == pytest.approx(burst.start + 0.010)
+    assert rec.fault.kind == "nan" and rec.fault.held, rec.fault
+    assert rec.fault.onset_s == pytest.approx(burst.start)
+    assert rec.fault.hold_s <= 0.020 + 1e-9
+    assert rec.on_off is None and not rec.labels  # no anomaly: no monitor-off run
+    assert json.loads((tmp_path / spec.name / "trial.json").read_text())["fault"]["held"]

@@ -2,7 +2,7 @@
 
     mlicut evaluate [--trials N] [--seed S] [--out DIR] [--workers K] [--scheduler ADDRESS]
                     [--estimator robust|paper|kalman|all|both] [--params P.toml] [--no-compare]
-                    [--max-duration S] [--no-progress]
+                    [--max-duration S] [--faults] [--no-progress]
 
 Designs N trials after the paper (22 by default: 9 under force control at 3 N, 4 of them
 with set-point excitation, 13 without; both cutting strategies; 56 bunching-type, 21
@@ -13,7 +13,9 @@ protocol and writes DIR/campaign.json, DIR/tables.txt, DIR/campaign.png and a fo
 trial (scenario.toml to re-run it alone, monitor_on/ and monitor_off/ run folders,
 trial.json). See app/campaign.py for the definitions (steady state, completed, the
 truncated monitor-off runs) and for why ``--estimator both`` replays kalman on the logs
-instead of re-simulating.
+instead of re-simulating. ``--faults`` appends one trial per sensor fault after the others
+(their own table: whether the gate held within 20 ms of the fault's onset; the paper
+trials and their tables are unchanged).
 
 Exit code 0; 1 if some trial failed (reported with its seed; the rest is written).
 """
@@ -62,6 +64,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    hi=3600.0, unit="s",
                    help="cap on each trial's simulated time (s, default: the campaign "
                         "design's mlicut.campaign.MAX_DURATION)")
+    p.add_argument("--faults", action="store_true",
+                   help="append one trial per sensor fault (dropout, stuck, NaN burst, "
+                        "saturation, bias step) after the others; a fault the gate does not "
+                        "hold within 20 ms is a failure in the tables")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--bag", action="store_true",
                    help="also write each trial's monitored run as a ROS 2 MCAP bag, "
@@ -98,6 +104,11 @@ def targets_text(tables: dict) -> list[str]:
         limit = TARGET_TRAVEL_GRADUAL_MM if mech == "gradual" else TARGET_TRAVEL_MM
         lines.append(f"targets (in the loop): travel after onset, {mech}: max "
                      f"{max(mm):.1f} mm <= {limit:g} mm {_ok(max(mm), limit)}")
+    faults = tables.get("faults")
+    if faults:
+        held = sum(f["held"] for f in faults)
+        lines.append(f"targets (sensor faults): held within {1000 * faults[0]['limit_s']:g} ms "
+                     f"{held} of {len(faults)} {'met' if held == len(faults) else 'NOT met'}")
     return lines
 
 
@@ -128,13 +139,15 @@ def run(args: argparse.Namespace) -> int:
     where = f"Dask at {args.scheduler}" if args.scheduler else (
         "this process" if args.workers == 0 else
         f"{args.workers or 'all'} worker processes")
-    print(f"campaign: {args.trials} trials (seed {args.seed}, {args.estimator} estimator) on "
+    extra = " + the sensor-fault trials" if args.faults else ""
+    print(f"campaign: {args.trials} trials{extra} (seed {args.seed}, {args.estimator} "
+          f"estimator) on "
           f"{where} into {out}/", file=sys.stderr)
     res = run_campaign(out, trials=args.trials, seed=args.seed, workers=args.workers,
                        scheduler=args.scheduler, estimator=args.estimator,
                        monitor_overrides=overrides, compare=not args.no_compare,
                        show_progress=not args.no_progress, max_duration=args.max_duration,
-                       bag=args.bag)
+                       bag=args.bag, faults=args.faults)
     print(format_report(res.tables))
     print()
     for line in targets_text(res.tables):
