@@ -34,6 +34,16 @@ MECHANISM_OF_CODE: dict[int, str] = {v: k for k, v in MECHANISM_CODES.items()}
 DEFAULT_MAGNITUDE = {"bunching": 4.0, "sinking": 4.0, "hard_obstruction": 5.0e4,
                      "tearing": 0.7, "slipping": 1.0}
 MAX_BARRIER_STIFFNESS = 1.0e5  # N/m; penalty contact stiffer than this diverges at 1 ms
+# Upper bounds of a scenario's [material] and [[anomaly]] values: far beyond anything
+# physical for taped MLI and the arm, low enough that no value within them overflows the
+# model or makes a run that never ends.
+MAX_MU = 3.0  # friction coefficient (-); the paper's MLI: 0.25-0.8
+MAX_FORCE = 100.0  # N: cutting force, its variation, an anomaly's added resistance (paper 2-6 N)
+MAX_LENGTH = 10.0  # m along the seam, as the scenario's cut start and length
+MAX_TIME = 3600.0  # s, as the scenario's duration
+# The material profile is tabulated every correlation_length / 10 along the seam: 1 mm
+# (a blade's width) keeps the table small; 1e-12 m asked for 3e12 entries (MemoryError).
+MIN_CORRELATION_LENGTH = 1.0e-3  # m
 
 
 def _const(default: float, unit: str, **limits: float) -> float:
@@ -46,11 +56,13 @@ class MaterialParams:
     """Material of the taped MLI and of its contact with the blade. SI units.
 
     Attributes:
-        mu_k_mean: mean kinetic friction coefficient μ_k (–); the paper reports 0.25–0.8.
-        mu_k_amplitude: largest deviation of μ_k from its mean along the seam (–).
-        F_c_mean: mean cutting force F_c (N); the paper reports 2–6 N.
-        F_c_amplitude: largest deviation of F_c from its mean along the seam (N).
-        correlation_length: length over which μ_k and F_c vary along the seam (m).
+        mu_k_mean: mean kinetic friction coefficient μ_k (–, 0–3); the paper reports
+            0.25–0.8.
+        mu_k_amplitude: largest deviation of μ_k from its mean along the seam (–, 0–3).
+        F_c_mean: mean cutting force F_c (N, 0–100); the paper reports 2–6 N.
+        F_c_amplitude: largest deviation of F_c from its mean along the seam (N, 0–100).
+        correlation_length: length over which μ_k and F_c vary along the seam (m,
+            1 mm–10 m).
         static_ratio: breakaway force / kinetic force at rest (–, ≥ 1).
         stick_velocity: a sliding blade sticks again once its bristle is no longer
             saturated and it moves slower than this (m/s).
@@ -89,11 +101,12 @@ class MaterialParams:
         sink_reference_depth: depth at which sinking adds its magnitude (m).
     """
 
-    mu_k_mean: float = param(0.5, key="mu", unit="-", gt=0.0)
-    F_c_mean: float = param(4.0, key="fc", unit="N", lo=0.0)
-    mu_k_amplitude: float = param(0.15, key="mu_variation", unit="-", lo=0.0)
-    F_c_amplitude: float = param(1.0, key="fc_variation", unit="N", lo=0.0)
-    correlation_length: float = param(0.05, unit="m", gt=0.0)
+    mu_k_mean: float = param(0.5, key="mu", unit="-", gt=0.0, hi=MAX_MU)
+    F_c_mean: float = param(4.0, key="fc", unit="N", lo=0.0, hi=MAX_FORCE)
+    mu_k_amplitude: float = param(0.15, key="mu_variation", unit="-", lo=0.0, hi=MAX_MU)
+    F_c_amplitude: float = param(1.0, key="fc_variation", unit="N", lo=0.0, hi=MAX_FORCE)
+    correlation_length: float = param(0.05, unit="m", lo=MIN_CORRELATION_LENGTH,
+                                      hi=MAX_LENGTH)
     static_ratio: float = _const(1.3, "-", lo=1.0)
     stick_velocity: float = _const(1.0e-3, "m/s", gt=0.0)
     stick_stiffness: float = _const(1.0e5, "N/m", gt=0.0, hi=MAX_BARRIER_STIFFNESS)
@@ -128,26 +141,28 @@ class AnomalySpec:
 
     Attributes:
         kind: "bunching" | "sinking" | "hard_obstruction" | "tearing" | "slipping".
-        start: onset time (s); exactly one of `start` and `at` is given.
-        at: onset when the cut progress reaches this distance along the seam (m).
-        duration: how long it lasts from onset (s, > 0).
+        start: onset time (s, 0-3600); exactly one of `start` and `at` is given.
+        at: onset when the cut progress reaches this distance along the seam (m, 0-10).
+        duration: how long it lasts from onset (s, > 0, at most 3600).
         magnitude: kind-specific, None for the kind's default:
-            bunching — extra resistance at full onset (N, default 4);
-            sinking — extra resistance at `sink_reference_depth` (N, default 4);
+            bunching — extra resistance at full onset (N, default 4, at most 100);
+            sinking — extra resistance at `sink_reference_depth` (N, default 4, at most
+            100);
             hard_obstruction — barrier stiffness (N/m, default 5e4, at most 1e5);
             tearing — fraction of the tape's tension lost (0–1, default 0.7);
             slipping — fraction of F_c lost (0–1, default 1).
         onset: "sudden" (full at once) or "gradual" (linear over `ramp`).
-        ramp: rise time of a gradual onset (s, > 0 if gradual).
+        ramp: rise time of a gradual onset (s, > 0 if gradual, at most 3600).
     """
 
     kind: str = param(choices=MECHANISMS)
-    start: float | None = param(None, unit="s", lo=0.0)
-    at: float | None = param(None, unit="m", lo=0.0)
-    duration: float = param(3.0, unit="s", gt=0.0)
-    magnitude: float | None = param(None, lo=0.0)
+    start: float | None = param(None, unit="s", lo=0.0, hi=MAX_TIME)
+    at: float | None = param(None, unit="m", lo=0.0, hi=MAX_LENGTH)
+    duration: float = param(3.0, unit="s", gt=0.0, hi=MAX_TIME)
+    # The largest any kind allows; each kind's own bound is checked in __post_init__.
+    magnitude: float | None = param(None, lo=0.0, hi=MAX_BARRIER_STIFFNESS)
     onset: str = param("sudden", choices=ONSETS)
-    ramp: float = param(0.0, unit="s", lo=0.0)
+    ramp: float = param(0.0, unit="s", lo=0.0, hi=MAX_TIME)
     magnitude_value: float = field(init=False)
 
     def __post_init__(self) -> None:
@@ -164,6 +179,9 @@ class AnomalySpec:
             raise ValueError(f"AnomalySpec.magnitude of {self.kind} is a fraction in [0, 1]")
         if self.kind == "hard_obstruction" and m > MAX_BARRIER_STIFFNESS:
             raise ValueError("AnomalySpec.magnitude of hard_obstruction (N/m) must be <= 1e5")
+        if self.kind in ("bunching", "sinking") and m > MAX_FORCE:
+            raise ValueError(f"AnomalySpec.magnitude of {self.kind} (N) must be <= "
+                             f"{MAX_FORCE:g}")
         object.__setattr__(self, "magnitude_value", m)
 
     @property

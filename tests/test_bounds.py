@@ -169,3 +169,37 @@ def test_seed_range_keeps_drake_seeds_distinct():
     # Why the bound: Drake takes seeds modulo 2^32, so seeds 2^32 apart give the same noise.
     assert RandomGenerator(5)() == RandomGenerator(5 + 2**32)()
     assert ft_sensor_seed(SEED_MAX) < 2**32
+
+
+@pytest.mark.parametrize("table, field, words", [
+    ("[material]\nmu = 1e6", "material.mu", "must be <= 3.0"),
+    ("[material]\nfc = 1e9", "material.fc", "must be <= 100.0"),
+    ("[material]\nfc_variation = 1e300", "material.fc_variation", "must be <= 100.0"),
+    # 1e-12 m tabulated the material profile in 3e12 entries: a MemoryError.
+    ("[material]\ncorrelation_length = 1e-12", "material.correlation_length",
+     "must be >= 0.001"),
+    ("[material]\ncorrelation_length = 1e9", "material.correlation_length", "must be <= 10.0"),
+    ("[[anomaly]]\nkind = \"bunching\"\nstart = 1e12", "anomaly[1].start", "must be <= 3600.0"),
+    ("[[anomaly]]\nkind = \"bunching\"\nat = 1e9", "anomaly[1].at", "must be <= 10.0"),
+    ("[[anomaly]]\nkind = \"bunching\"\nstart = 1.0\nduration = 1e15", "anomaly[1].duration",
+     "must be <= 3600.0"),
+    ("[[anomaly]]\nkind = \"bunching\"\nstart = 1.0\nonset = \"gradual\"\nramp = 1e15",
+     "anomaly[1].ramp", "must be <= 3600.0"),
+    ("[[anomaly]]\nkind = \"bunching\"\nstart = 1.0\nmagnitude = 1e30", "anomaly[1].magnitude",
+     "must be <= 100000.0"),
+    ("[[anomaly]]\nkind = \"sinking\"\nstart = 1.0\nmagnitude = 5e4", "anomaly[1]",
+     "magnitude of sinking (N) must be <= 100"),
+])
+def test_absurd_material_or_anomaly_value_is_one_line_exit_2(tmp_path, capsys, table, field,
+                                                            words):
+    """MaterialParams and AnomalySpec had no upper bounds (issue 10, item 3)."""
+    from mlicut.cli import main
+
+    path = tmp_path / "absurd.toml"
+    path.write_text(f"[scenario]\nduration = 1.0\n\n{table}\n")
+    assert main(["simulate", "--scenario", str(path), "--no-record",
+                 "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    assert str(path) in err and f"'{field}'" in err and words in err, err
+    assert not (tmp_path / "out").exists()
