@@ -45,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
                            show_progress=not args.json)
     sims = [(r.timing.on_wall_s or 0.0) + (r.timing.off_wall_s or 0.0) for r in res.results]
     fig = {
-        "trials": len(res.results), "failed": len(res.tables["failed"]),
+        "trials": len(res.results), "failed": len(res.tables.failed),
         "workers": workers, "wall_s": round(res.wall_s, 2),
         "trials_per_min": round(60.0 * len(res.results) / res.wall_s, 2),
         "trials_per_min_per_worker": round(60.0 * len(res.results) / res.wall_s / workers, 2),

@@ -78,20 +78,30 @@ from mlicut.campaign_records import (
     REPLAYED,
     CampaignDesign,
     CampaignRecord,
+    CampaignTables,
     CampaignTiming,
     Definitions,
     EstimatorResult,
+    EstimatorTotals,
+    FailedTrial,
     FaultHold,
+    FaultRow,
     OnOffComparison,
+    OnOffRow,
+    SteadyRow,
     SteadyState,
+    SteadyTables,
     TravelAfterOnset,
+    TrialCounts,
     TrialFailure,
     TrialLabel,
     TrialOutcome,
     TrialResult,
     TrialSpec,
     TrialTiming,
+    UnfinishedTrial,
     UnreachedAnomaly,
+    UnreachedTrial,
 )
 from mlicut.diagrams.scenario import (
     DEFAULT_MATERIAL,
@@ -826,7 +836,7 @@ class CampaignResult:
     out_dir: Path
     specs: list[TrialSpec]
     results: list[TrialOutcome]  # by trial index
-    tables: dict[str, Any]  # build_tables(results)
+    tables: CampaignTables  # build_tables(results)
     wall_s: float  # s, the whole campaign
     doc: CampaignRecord  # what campaign.json holds
 
@@ -904,133 +914,120 @@ def load_campaign(path: Path) -> CampaignRecord:
 
 # --- tables -----------------------------------------------------------------------------
 
-def build_tables(results: Sequence[TrialOutcome]) -> dict[str, Any]:
+def build_tables(results: Sequence[TrialOutcome]) -> CampaignTables:
     """Tables III-V and the on/off comparison from trial records (sorted by index)."""
     # Fault trials have their own table; every other table is the paper trials' alone
     # (a fault trial that failed to simulate is counted and listed with the others).
     faulted = [r for r in results if isinstance(r, TrialResult) and r.fault is not None]
     results = [r for r in results if not (isinstance(r, TrialResult) and r.fault is not None)]
     ok = [r for r in results if isinstance(r, TrialResult)]
-    failed = [{"index": r.index, "seed": r.seed, "error": r.error}
-              for r in results if isinstance(r, TrialFailure)]
+    failed = tuple(FailedTrial(r.index, r.seed, r.error)
+                   for r in results if isinstance(r, TrialFailure))
     order = {"robust": 0, "paper": 1, "kalman": 2}
     estimators = sorted({e for r in ok for e in r.estimators},
                         key=lambda e: (order.get(e, 3), e))
     table3 = {}
-    for est in estimators:
-        recs = [r.estimators[est] for r in ok if est in r.estimators]
-        total = Score.combine(x.score for x in recs)
-        table3[est] = {
-            "score": total.to_dict(),
-            "hard_obstructions": sum(x.hard_obstructions for x in recs),
-            "hard_obstructions_caught": sum(x.hard_obstructions_caught for x in recs),
-            "source": recs[0].source if recs else "",
-        }
     steady = {}
     for est in estimators:
-        t4, t5 = [], []
-        for r in ok:
-            x = r.estimators.get(est)
-            if x is None or x.steady.mu is None:
-                continue
-            row = {"trial": r.index, "category": r.category, "updates": x.steady.updates,
-                   "mu": x.steady.mu, "fc": x.steady.fc, "ft_3n": x.steady.ft_3n}
-            if r.force_control:
-                t4.append(row)
-            elif r.completed:
-                t5.append(row)
-        steady[est] = {"table4": t4, "table5": t5}
-    on_off = [dict(r.on_off.to_json(), trial=r.index) for r in ok if r.on_off is not None]
-    not_reached = _count_by_scored_kind(a.kind for r in ok for a in r.not_reached)
-    unreached_trials = [{"trial": r.index, "kinds": [a.kind for a in r.not_reached],
-                         "cut_progress_m": r.cut_progress_m} for r in ok if r.not_reached]
-    counts = {
-        "trials": len(results), "ok": len(ok), "failed": len(failed),
-        "force_control": sum(r.force_control for r in ok),
-        "force_control_with_updates": len(steady[estimators[0]]["table4"]) if estimators
-        else 0,
-        "completed_no_fc": sum((not r.force_control) and r.completed for r in ok),
-        "finished": sum(r.finished for r in ok),
-        "no_fc": sum(not r.force_control for r in ok),
-    }
-    unfinished = [{"trial": r.index, "reason": r.unfinished_reason} for r in ok
-                  if r.unfinished_reason]
+        recs = [r.estimators[est] for r in ok if est in r.estimators]
+        table3[est] = EstimatorTotals(
+            score=Score.combine(x.score for x in recs),
+            hard_obstructions=sum(x.hard_obstructions for x in recs),
+            hard_obstructions_caught=sum(x.hard_obstructions_caught for x in recs),
+            source=recs[0].source if recs else "")
+        rows = [(r, SteadyRow(r.index, r.category, x.steady.updates, x.steady.mu, x.steady.fc,
+                              x.steady.ft_3n))
+                for r in ok if (x := r.estimators.get(est)) is not None
+                and x.steady.mu is not None]
+        steady[est] = SteadyTables(
+            table4=tuple(row for r, row in rows if r.force_control),
+            table5=tuple(row for r, row in rows if not r.force_control and r.completed))
     travel: dict[str, list[float]] = {}
     for r in ok:
         for a in r.travel_after_onset_mm:
             travel.setdefault(a.mechanism, []).append(a.travel_mm)
-    tables = {"table3": table3, "steady": steady, "on_off": on_off, "failed": failed,
-              "counts": counts, "not_reached": not_reached,
-              "unreached_trials": unreached_trials, "unfinished": unfinished,
-              "travel_after_onset_mm": travel}
-    if faulted:  # only then: a campaign without fault trials keeps its tables
-        tables["faults"] = [dict(r.fault.to_json(), trial=r.index) for r in faulted]
-    return tables
+    return CampaignTables(
+        table3=table3, steady=steady,
+        on_off=tuple(OnOffRow(r.index, r.on_off) for r in ok if r.on_off is not None),
+        failed=failed,
+        counts=TrialCounts(
+            trials=len(results), ok=len(ok), failed=len(failed),
+            force_control=sum(r.force_control for r in ok),
+            force_control_with_updates=len(steady[estimators[0]].table4) if estimators
+            else 0,
+            completed_no_fc=sum((not r.force_control) and r.completed for r in ok),
+            finished=sum(r.finished for r in ok), no_fc=sum(not r.force_control for r in ok)),
+        not_reached=_count_by_scored_kind(a.kind for r in ok for a in r.not_reached),
+        unreached_trials=tuple(UnreachedTrial(r.index, tuple(a.kind for a in r.not_reached),
+                                              r.cut_progress_m) for r in ok if r.not_reached),
+        unfinished=tuple(UnfinishedTrial(r.index, r.unfinished_reason) for r in ok
+                         if r.unfinished_reason),
+        travel_after_onset_mm={k: tuple(v) for k, v in travel.items()},
+        # Only with fault trials: a campaign without them keeps its tables.
+        faults=tuple(FaultRow(r.index, r.fault) for r in faulted) if faulted else None)
 
 
 def _f(x: float | None, fmt: str) -> str:
     return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else format(x, fmt)
 
 
-def format_report(tables: dict[str, Any]) -> str:
+def format_report(tables: CampaignTables) -> str:
     """Tables III-V, the hard-obstruction count and the on/off table, as text."""
     lines: list[str] = []
-    c = tables["counts"]
-    lines.append(f"{c['ok']} of {c['trials']} trials completed the simulation"
-                 + (f"; {c['failed']} FAILED:" if c["failed"] else ""))
-    for f in tables["failed"]:
-        lines.append(f"  trial {f['index']} (seed {f['seed']}): {f['error']}")
-    if "finished" in c:
-        lines.append(f"cuts finished: {c['finished']} of {c['ok']}"
-                     + ("" if c["finished"] == c["ok"] else "; NOT finished (a failure):"))
-        for u in tables.get("unfinished", []):
-            lines.append(f"  trial {u['trial']}: {u['reason']}")
-    for kind, mm in sorted(tables.get("travel_after_onset_mm", {}).items()):
+    c = tables.counts
+    lines.append(f"{c.ok} of {c.trials} trials completed the simulation"
+                 + (f"; {c.failed} FAILED:" if c.failed else ""))
+    for f in tables.failed:
+        lines.append(f"  trial {f.index} (seed {f.seed}): {f.error}")
+    lines.append(f"cuts finished: {c.finished} of {c.ok}"
+                 + ("" if c.finished == c.ok else "; NOT finished (a failure):"))
+    for u in tables.unfinished:
+        lines.append(f"  trial {u.trial}: {u.reason}")
+    for kind, mm in sorted(tables.travel_after_onset_mm.items()):
         lines.append(f"travel after onset, {kind}: max {max(mm):.1f} mm, mean "
                      f"{sum(mm) / len(mm):.1f} mm over {len(mm)} anomalies (in the loop)")
-    nr = tables.get("not_reached")
-    if nr and any(nr.values()):
+    nr = tables.not_reached
+    if any(nr.values()):
         lines.append(f"Scheduled anomalies never reached by the cut front (not labeled, not "
                      f"scored): {nr['bunching']} bunching (incl. {nr['hard_obstruction']} "
                      f"hard obstructions), {nr['tearing']} tearing, {nr['sliding']} sliding")
-        for u in tables.get("unreached_trials", []):
-            lines.append(f"  trial {u['trial']} (cut front {1000 * u['cut_progress_m']:.1f} "
-                         f"mm): {', '.join(u['kinds'])}")
-    for est, t3 in tables["table3"].items():
+        for u in tables.unreached_trials:
+            lines.append(f"  trial {u.trial} (cut front {1000 * u.cut_progress_m:.1f} "
+                         f"mm): {', '.join(u.kinds)}")
+    for est, t3 in tables.table3.items():
         lines.append("")
-        lines.append(f"Table III - estimator performance, {est} estimator ({t3['source']})")
-        lines.append(format_table(Score.from_dict(t3["score"])))
-        lines.append(f"Hard obstructions caught: {t3['hard_obstructions_caught']} of "
-                     f"{t3['hard_obstructions']}")
-    for est, st in tables["steady"].items():
-        for key, title in (("table4", "Table IV - force-control trials with estimator "
-                                      f"updates (>= {MIN_UPDATES})"),
-                           ("table5", "Table V - trials without force control that "
-                                      "completed")):
-            rows = st[key]
+        lines.append(f"Table III - estimator performance, {est} estimator ({t3.source})")
+        lines.append(format_table(t3.score))
+        lines.append(f"Hard obstructions caught: {t3.hard_obstructions_caught} of "
+                     f"{t3.hard_obstructions}")
+    for est, st in tables.steady.items():
+        for rows, title in ((st.table4, "Table IV - force-control trials with estimator "
+                                        f"updates (>= {MIN_UPDATES})"),
+                            (st.table5, "Table V - trials without force control that "
+                                        "completed")):
             lines.append("")
             lines.append(f"{title}, {est} estimator: {len(rows)} trials")
             lines.append(f"  {'trial':>5s} {'category':>10s} {'updates':>8s} "
                          f"{'mu_steady':>10s} {'Fc_steady':>10s} {'Ft@3N':>8s}")
             for r in rows:
-                lines.append(f"  {r['trial']:5d} {r['category']:>10s} {r['updates']:8d} "
-                             f"{r['mu']:10.2f} {r['fc']:10.2f} {r['ft_3n']:8.2f}")
-    lines.extend(_fault_lines(tables.get("faults")))
-    rows = tables["on_off"]
+                lines.append(f"  {r.trial:5d} {r.category:>10s} {r.updates:8d} "
+                             f"{r.mu:10.2f} {r.fc:10.2f} {r.ft_3n:8.2f}")
+    lines.extend(_fault_lines(tables.faults))
     lines.append("")
     lines.append("Monitor on vs off, first labeled anomaly of each trial (over the horizon "
                  "2 x latency + reaction + 2 s)")
     lines.append(f"  {'trial':>5s} {'mechanism':>16s} {'onset':>6s}  {'travel on':>9s} "
                  f"{'off (mm)':>8s}  {'peak on':>7s} {'off (N)':>7s}  {'stop on':>7s} "
                  f"{'off (s)':>7s}")
-    for r in rows:
-        lines.append(f"  {r['trial']:5d} {r['mechanism']:>16s} {r['onset_s']:6.2f}  "
-                     f"{_f(r['travel_mm_on'], '9.1f')} {_f(r['travel_mm_off'], '8.1f')}  "
-                     f"{_f(r['peak_N_on'], '7.2f')} {_f(r['peak_N_off'], '7.2f')}  "
-                     f"{_f(r['stop_delay_s_on'], '7.2f')} {_f(r['stop_delay_s_off'], '7.2f')}")
-    paired = [r for r in rows if r["travel_mm_off"] is not None]
+    for row in tables.on_off:
+        r = row.comparison
+        lines.append(f"  {row.trial:5d} {r.mechanism:>16s} {r.onset_s:6.2f}  "
+                     f"{_f(r.travel_mm_on, '9.1f')} {_f(r.travel_mm_off, '8.1f')}  "
+                     f"{_f(r.peak_N_on, '7.2f')} {_f(r.peak_N_off, '7.2f')}  "
+                     f"{_f(r.stop_delay_s_on, '7.2f')} {_f(r.stop_delay_s_off, '7.2f')}")
+    paired = [row.comparison for row in tables.on_off if row.comparison.travel_mm_off is not None]
     if paired:
-        mean = {k: float(np.mean([r[k] for r in paired]))
+        mean = {k: float(np.mean([getattr(r, k) for r in paired]))
                 for k in ("travel_mm_on", "travel_mm_off", "peak_N_on", "peak_N_off")}
         lines.append(f"  mean travel after onset: {mean['travel_mm_on']:.1f} mm with the "
                      f"monitor, {mean['travel_mm_off']:.1f} mm without; mean peak F_t "
@@ -1039,28 +1036,29 @@ def format_report(tables: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def _fault_lines(faults: list[dict[str, Any]] | None) -> list[str]:
+def _fault_lines(faults: Sequence[FaultRow] | None) -> list[str]:
     """The fault trials' table: per trial whether the gate held within the limit."""
     if not faults:
         return []
-    held = sum(f["held"] for f in faults)
-    limit_ms = 1000 * faults[0]["limit_s"]
+    held = sum(f.hold.held for f in faults)
+    limit_ms = 1000 * faults[0].hold.limit_s
     lines = ["", f"Sensor-fault trials: the gate held {held} of {len(faults)} faults within "
                  f"{limit_ms:g} ms of the onset"
              + ("" if held == len(faults) else "; NOT held (a failure):"),
              f"  {'trial':>5s} {'fault':>10s} {'onset':>6s} {'hold (ms)':>9s}  verdict"]
-    for f in faults:
-        hold = "-" if f["hold_s"] is None else f"{1000 * f['hold_s']:9.0f}"
-        onset = "-" if f["onset_s"] is None else f"{f['onset_s']:6.2f}"
-        why = ("held" if f["held"] else "FAILED: " + (
-            "fault not in the log" if f["onset_s"] is None else
-            "never held" if f["hold_s"] is None else f"held after {limit_ms:g} ms"))
-        lines.append(f"  {f['trial']:5d} {f['kind']:>10s} {onset:>6s} {hold:>9s}  {why}")
+    for row in faults:
+        f = row.hold
+        hold = "-" if f.hold_s is None else f"{1000 * f.hold_s:9.0f}"
+        onset = "-" if f.onset_s is None else f"{f.onset_s:6.2f}"
+        why = ("held" if f.held else "FAILED: " + (
+            "fault not in the log" if f.onset_s is None else
+            "never held" if f.hold_s is None else f"held after {limit_ms:g} ms"))
+        lines.append(f"  {row.trial:5d} {f.kind:>10s} {onset:>6s} {hold:>9s}  {why}")
     return lines
 
 
 def plot_campaign(path: Path, results: Sequence[TrialOutcome],
-                  tables: dict[str, Any]) -> None:
+                  tables: CampaignTables) -> None:
     """campaign.png: Table III bars, steady estimates, on/off travel and peak force."""
     import matplotlib
 
@@ -1069,15 +1067,15 @@ def plot_campaign(path: Path, results: Sequence[TrialOutcome],
 
     fig, ax = plt.subplots(2, 2, figsize=(12, 8.5))
     kinds = ("bunching", "tearing", "sliding")
-    ests = list(tables["table3"])
+    ests = list(tables.table3)
     width = 0.8 / max(1, 3 * len(ests))
     x = np.arange(len(kinds))
     for j, est in enumerate(ests):
-        sc = tables["table3"][est]["score"]["kinds"]
+        sc = tables.table3[est].score.kinds
         for q, (key, colour) in enumerate((("labeled", "0.6"), ("false_positives", "tab:orange"),
                                            ("false_negatives", "tab:red"))):
             off = (j * 3 + q) * width - 0.4 + width / 2
-            ax[0, 0].bar(x + off, [sc[k][key] for k in kinds], width, color=colour,
+            ax[0, 0].bar(x + off, [getattr(sc[k], key) for k in kinds], width, color=colour,
                          alpha=1.0 if j == 0 else 0.5,
                          label=f"{key.replace('_', ' ')} ({est})")
     ax[0, 0].set_xticks(x, kinds)
@@ -1085,10 +1083,10 @@ def plot_campaign(path: Path, results: Sequence[TrialOutcome],
     ax[0, 0].legend(fontsize=7)
     est0 = ests[0] if ests else None
     if est0:
-        for key, marker, lab in (("table4", "o", "force control (IV)"),
-                                 ("table5", "s", "no force control, completed (V)")):
-            rows = tables["steady"][est0][key]
-            ax[0, 1].scatter([r["mu"] for r in rows], [r["fc"] for r in rows], marker=marker,
+        st = tables.steady[est0]
+        for rows, marker, lab in ((st.table4, "o", "force control (IV)"),
+                                  (st.table5, "s", "no force control, completed (V)")):
+            ax[0, 1].scatter([r.mu for r in rows], [r.fc for r in rows], marker=marker,
                              label=lab)
         mu = np.linspace(0.0, 1.2, 10)
         for ft in (4, 5, 6, 7, 8):
@@ -1097,15 +1095,17 @@ def plot_campaign(path: Path, results: Sequence[TrialOutcome],
         ax[0, 1].set_ylabel("F_c,steady (N)")
         ax[0, 1].set_title(f"steady estimates ({est0}); grey: F_t at 3 N = 4..8 N")
         ax[0, 1].legend(fontsize=7)
-    rows = [r for r in tables["on_off"] if r["travel_mm_off"] is not None]
-    idx = np.arange(len(rows))
+    pairs = [row for row in tables.on_off if row.comparison.travel_mm_off is not None]
+    idx = np.arange(len(pairs))
     for a, (k_on, k_off, ylab) in zip(ax[1], (("travel_mm_on", "travel_mm_off",
                                                 "travel after onset (mm)"),
                                                ("peak_N_on", "peak_N_off",
                                                 "peak F_t after onset (N)")), strict=True):
-        a.bar(idx - 0.2, [r[k_on] for r in rows], 0.4, label="monitor on")
-        a.bar(idx + 0.2, [r[k_off] for r in rows], 0.4, label="monitor off")
-        a.set_xticks(idx, [f"{r['trial']} {r['mechanism'].replace('_', ' ')}" for r in rows],
+        a.bar(idx - 0.2, [getattr(p.comparison, k_on) for p in pairs], 0.4, label="monitor on")
+        a.bar(idx + 0.2, [getattr(p.comparison, k_off) for p in pairs], 0.4,
+              label="monitor off")
+        a.set_xticks(idx, [f"{p.trial} {p.comparison.mechanism.replace('_', ' ')}"
+                           for p in pairs],
                      fontsize=7, rotation=90)
         a.set_ylabel(ylab)
         a.legend(fontsize=7)

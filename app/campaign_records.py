@@ -1,8 +1,9 @@
 """The evaluation campaign's typed records: a trial's design, its results, campaign.json.
 
 `mlicut.campaign` designs trials (:class:`TrialSpec`), runs each into a
-:class:`TrialResult` (or a :class:`TrialFailure` when its task raised) and writes the whole
-campaign as a :class:`CampaignRecord` (``campaign.json``). Every record has one explicit
+:class:`TrialResult` (or a :class:`TrialFailure` when its task raised), sums them into
+:class:`CampaignTables` (Tables III-V, the on/off comparison, the fault trials) and writes
+the whole campaign as a :class:`CampaignRecord` (``campaign.json``). Every record has one explicit
 pair, ``to_json()`` and ``from_json(data, source=, name=)``: ``to_json`` gives exactly the
 document ``campaign.json`` and ``trial.json`` hold (key order and explicit nulls included;
 JSON has no NaN, so ``mlicut.run_log.json_safe`` is applied when writing), and
@@ -523,24 +524,251 @@ class CampaignTiming:
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
 
 
+# --- the tables (mlicut.campaign.build_tables) ------------------------------------------------
+
+@dataclass(frozen=True)
+class EstimatorTotals:
+    """Table III for one estimator: its scores summed over the trials."""
+
+    score: Score  # per kind labeled / FP / FN and the overall rates
+    hard_obstructions: int = param(lo=0)  # labeled
+    hard_obstructions_caught: int = param(lo=0)
+    source: str = param()  # in the loop, or replayed on the log
+
+    def to_json(self) -> dict[str, Any]:
+        """JSON form."""
+        return {"score": self.score.to_dict(), "hard_obstructions": self.hard_obstructions,
+                "hard_obstructions_caught": self.hard_obstructions_caught,
+                "source": self.source}
+
+    @classmethod
+    def from_json(cls, data: Any, *, source: object = None,
+                  name: str = "") -> EstimatorTotals:
+        """Inverse of :meth:`to_json`."""
+        return _load(cls, data, source, name,
+                     {"score": lambda v, w: score_from_json(v, source, w)})
+
+
+@dataclass(frozen=True)
+class SteadyRow:
+    """A row of Table IV or V: one trial's steady-state estimates."""
+
+    trial: int = param(lo=0)
+    category: str = param(choices=CATEGORIES)
+    updates: int = param(lo=0)  # estimator updates (samples)
+    mu: float = param(unit="-")
+    fc: float = param(unit="N")
+    ft_3n: float = param(unit="N")  # F_t at the 3 N reference normal force
+
+    def to_json(self) -> dict[str, Any]:
+        """JSON form."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+
+@dataclass(frozen=True)
+class SteadyTables:
+    """Tables IV (force control, with updates) and V (position mode, completed) of one
+    estimator."""
+
+    table4: tuple[SteadyRow, ...] = param()
+    table5: tuple[SteadyRow, ...] = param()
+
+    def to_json(self) -> dict[str, Any]:
+        """JSON form."""
+        return {"table4": [r.to_json() for r in self.table4],
+                "table5": [r.to_json() for r in self.table5]}
+
+
+@dataclass(frozen=True)
+class FailedTrial:
+    """A trial that did not complete its simulation, to re-run by its seed."""
+
+    index: int = param(lo=0)
+    seed: int | None = param()
+    error: str = param()
+
+    def to_json(self) -> dict[str, Any]:
+        """JSON form."""
+        return {"index": self.index, "seed": self.seed, "error": self.error}
+
+
+@dataclass(frozen=True)
+class TrialCounts:
+    """How many trials of the tables (fault trials apart) are in each category."""
+
+    trials: int = param(lo=0)
+    ok: int = param(lo=0)  # completed the simulation
+    failed: int = param(lo=0)
+    force_control: int = param(lo=0)
+    force_control_with_updates: int = param(lo=0)  # Table IV's rows
+    completed_no_fc: int = param(lo=0)  # Table V's rows
+    finished: int = param(lo=0)  # cuts that reached their planned end
+    no_fc: int = param(lo=0)
+
+    def to_json(self) -> dict[str, Any]:
+        """JSON form."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+
+@dataclass(frozen=True)
+class UnreachedTrial:
+    """A trial with scheduled anomalies the cut front never reached."""
+
+    trial: int = param(lo=0)
+    kinds: tuple[str, ...] = param()  # their mechanisms
+    cut_progress_m: float = param(unit="m")  # the cut front at the end
+
+    def to_json(self) -> dict[str, Any]:
+        """JSON form."""
+        return {"trial": self.trial, "kinds": list(self.kinds),
+                "cut_progress_m": self.cut_progress_m}
+
+
+@dataclass(frozen=True)
+class UnfinishedTrial:
+    """A cut that did not reach its planned end (a failure), and why."""
+
+    trial: int = param(lo=0)
+    reason: str = param()
+
+    def to_json(self) -> dict[str, Any]:
+        """JSON form."""
+        return {"trial": self.trial, "reason": self.reason}
+
+
+@dataclass(frozen=True)
+class OnOffRow:
+    """A row of the monitor-on versus off table: a trial's first labeled anomaly."""
+
+    trial: int
+    comparison: OnOffComparison
+
+    def to_json(self) -> dict[str, Any]:
+        """JSON form: the comparison's fields, then ``trial``."""
+        return self.comparison.to_json() | {"trial": self.trial}
+
+    @classmethod
+    def from_json(cls, data: Any, *, source: object = None, name: str = "") -> OnOffRow:
+        """Inverse of :meth:`to_json`."""
+        return cls(*_with_trial(OnOffComparison, data, source, name))
+
+
+@dataclass(frozen=True)
+class FaultRow:
+    """A row of the sensor-fault table: whether the gate held a fault trial's fault."""
+
+    trial: int
+    hold: FaultHold
+
+    def to_json(self) -> dict[str, Any]:
+        """JSON form: the hold's fields, then ``trial``."""
+        return self.hold.to_json() | {"trial": self.trial}
+
+    @classmethod
+    def from_json(cls, data: Any, *, source: object = None, name: str = "") -> FaultRow:
+        """Inverse of :meth:`to_json`."""
+        return cls(*_with_trial(FaultHold, data, source, name))
+
+
+def _with_trial(cls: type, data: Any, source: object, name: str) -> tuple[int, Any]:
+    """(trial, `cls` from the other keys) of a JSON row that adds ``trial`` to a record."""
+    if not isinstance(data, dict):
+        raise InputError("must be an object", path=source, field=name or None)
+    trial = data.get("trial")
+    if isinstance(trial, bool) or not isinstance(trial, int) or trial < 0:
+        raise InputError("missing" if trial is None else
+                         f"must be an integer >= 0, got {trial!r}", path=source,
+                         field=_join(name, "trial"))
+    return trial, load(cls, {k: v for k, v in data.items() if k != "trial"}, source=source,
+                       name=name)
+
+
+def _mapping(value: Any, source: object, name: str,
+             parse: Callable[[Any, str], Any]) -> dict[str, Any]:
+    """A JSON object whose values `parse` reads (value, field name)."""
+    return {k: parse(v, _join(name, k)) for k, v in _object(value, source, name).items()}
+
+
+def _number(value: Any, source: object, name: str, tp: type) -> Any:
+    allowed = (int, float) if tp is float else (int,)
+    if isinstance(value, bool) or not isinstance(value, allowed):
+        raise InputError(f"must be {'a number' if tp is float else 'an integer'}, got "
+                         f"{value!r}", path=source, field=name)
+    return tp(value)
+
+
+@dataclass(frozen=True)
+class CampaignTables:
+    """Tables III-V, the on/off comparison, the failures and what the cuts left undone
+    (`mlicut.campaign.build_tables`; `format_report` prints them). Estimators in their
+    order: robust, paper, kalman."""
+
+    table3: dict[str, EstimatorTotals]
+    steady: dict[str, SteadyTables]
+    on_off: tuple[OnOffRow, ...]
+    failed: tuple[FailedTrial, ...] = param()
+    counts: TrialCounts = param()
+    not_reached: dict[str, int]  # unreached anomalies per scored kind, and hard obstructions
+    unreached_trials: tuple[UnreachedTrial, ...] = param()
+    unfinished: tuple[UnfinishedTrial, ...] = param()
+    travel_after_onset_mm: dict[str, tuple[float, ...]]  # mm, per mechanism group
+    faults: tuple[FaultRow, ...] | None = None  # only a campaign with fault trials
+
+    def to_json(self) -> dict[str, Any]:
+        """JSON form (``faults`` only for a campaign with fault trials)."""
+        out = {"table3": {k: v.to_json() for k, v in self.table3.items()},
+               "steady": {k: v.to_json() for k, v in self.steady.items()},
+               "on_off": [r.to_json() for r in self.on_off],
+               "failed": [f.to_json() for f in self.failed], "counts": self.counts.to_json(),
+               "not_reached": dict(self.not_reached),
+               "unreached_trials": [u.to_json() for u in self.unreached_trials],
+               "unfinished": [u.to_json() for u in self.unfinished],
+               "travel_after_onset_mm": {k: list(v)
+                                         for k, v in self.travel_after_onset_mm.items()}}
+        if self.faults is not None:
+            out["faults"] = [f.to_json() for f in self.faults]
+        return out
+
+    @classmethod
+    def from_json(cls, data: Any, *, source: object = None,
+                  name: str = "") -> CampaignTables:
+        """Inverse of :meth:`to_json`."""
+        def rows(parse: Callable[..., Any]) -> Callable[[Any, str], Any]:
+            return lambda v, w: _items(v, source, w,
+                                       lambda x, u: parse(x, source=source, name=u))
+
+        return _load(cls, data, source, name, {
+            "table3": lambda v, w: _mapping(v, source, w, lambda x, u: EstimatorTotals.
+                                            from_json(x, source=source, name=u)),
+            "steady": lambda v, w: _mapping(v, source, w, lambda x, u: load(
+                SteadyTables, x, source=source, name=u)),
+            "on_off": rows(OnOffRow.from_json),
+            "not_reached": lambda v, w: _mapping(v, source, w, lambda x, u: _number(
+                x, source, u, int)),
+            "travel_after_onset_mm": lambda v, w: _mapping(v, source, w, lambda x, u: tuple(
+                _number(y, source, f"{u}[{i}]", float)
+                for i, y in enumerate(_array(x, source, u), start=1))),
+            "faults": rows(FaultRow.from_json),
+        })
+
+
 @dataclass(frozen=True)
 class CampaignRecord:
     """campaign.json: the design, each trial's spec and result, the tables, the timing.
 
-    ``tables`` is what `mlicut.campaign.build_tables` computes from ``results`` (kept as
-    written, the document the tables text is printed from).
+    ``tables`` is what `mlicut.campaign.build_tables` computed from ``results``.
     """
 
     design: CampaignDesign
     trials: tuple[TrialSpec, ...]
     results: tuple[TrialOutcome, ...]
-    tables: dict[str, Any]
+    tables: CampaignTables
     timing: CampaignTiming
 
     def to_json(self) -> dict[str, Any]:
         """JSON form (apply ``json_safe`` before writing: NaN is no JSON)."""
         return {"design": self.design.to_json(), "trials": [s.to_json() for s in self.trials],
-                "results": [r.to_json() for r in self.results], "tables": self.tables,
+                "results": [r.to_json() for r in self.results], "tables": self.tables.to_json(),
                 "timing": self.timing.to_json()}
 
     @classmethod
@@ -552,7 +780,7 @@ class CampaignRecord:
                 x, source=source, name=u)),
             "results": lambda v, w: _items(v, source, w, lambda x, u: outcome_from_json(
                 x, source=source, name=u)),
-            "tables": lambda v, w: _object(v, source, w),
+            "tables": lambda v, w: CampaignTables.from_json(v, source=source, name=w),
             "timing": lambda v, w: load(CampaignTiming, v, source=source, name=w),
         })
 

@@ -25,13 +25,17 @@ from mlicut.campaign import (
 from mlicut.campaign_records import (
     IN_THE_LOOP,
     CampaignRecord,
+    CampaignTables,
     EstimatorResult,
+    EstimatorTotals,
+    FailedTrial,
     SteadyState,
     TravelAfterOnset,
     TrialFailure,
     TrialResult,
     TrialSpec,
     TrialTiming,
+    UnfinishedTrial,
 )
 from mlicut.diagrams.scenario import scenario_from_dict
 from mlicut.monitor.errors import InputError
@@ -197,7 +201,7 @@ def test_failing_trial_is_reported_and_the_rest_complete(campaigns):
     assert isinstance(bad, TrialFailure) and bad.status == "failed"
     assert bad.seed == pool.specs[2].seed
     assert "no_such_seam" in bad.error
-    assert pool.tables["failed"] == [{"index": 2, "seed": bad.seed, "error": bad.error}]
+    assert pool.tables.failed == (FailedTrial(2, bad.seed, bad.error),)
     assert f"seed {bad.seed}" in format_report(pool.tables)
     for r, spec in zip(pool.results[:2], pool.specs[:2], strict=True):
         assert r.status == "ok"
@@ -225,10 +229,10 @@ def test_build_tables_selects_table4_and_table5_rows():
     results = [rec(0, True, False, 0.3), rec(1, False, True, 0.5), rec(2, False, False, 0.7),
                TrialFailure(index=3, seed=9, error="boom", traceback="", timing=TrialTiming())]
     t = build_tables(results)
-    assert [r["trial"] for r in t["steady"]["paper"]["table4"]] == [0]
-    assert [r["trial"] for r in t["steady"]["paper"]["table5"]] == [1]
-    assert t["table3"]["paper"]["score"]["labeled"] == 9
-    assert t["counts"]["failed"] == 1
+    assert [r.trial for r in t.steady["paper"].table4] == [0]
+    assert [r.trial for r in t.steady["paper"].table5] == [1]
+    assert t.table3["paper"].score.labeled == 9
+    assert t.counts.failed == 1
 
 
 def test_an_unfinished_cut_is_a_failure_with_its_reason():
@@ -245,10 +249,10 @@ def test_an_unfinished_cut_is_a_failure_with_its_reason():
 
     t = build_tables([rec(0, True, [("bunching", 0.4)]),
                       rec(1, False, [("bunching", 2.6), ("sliding", 0.2)])])
-    assert t["counts"]["finished"] == 1
-    assert t["unfinished"] == [{"trial": 1, "reason": "cut 100.0 of 140.0 mm when the trial "
-                                "ended at 40 s after 2 aborts; last abort at 20.5 s "
-                                "(SLIDING)"}]
+    assert t.counts.finished == 1
+    assert t.unfinished == (UnfinishedTrial(1, "cut 100.0 of 140.0 mm when the trial ended at "
+                                            "40 s after 2 aborts; last abort at 20.5 s "
+                                            "(SLIDING)"),)
     text = format_report(t)
     assert "cuts finished: 1 of 2; NOT finished (a failure):" in text
     assert "  trial 1: cut 100.0 of 140.0 mm" in text
@@ -265,7 +269,7 @@ def test_a_campaign_json_written_before_typing_reads_and_rewrites_identically():
     assert rec.results[1].estimators["robust"].events[0].start == 5.49
     assert rec.trials[0].category == "fc-excited" and rec.trials[0].force_control
     # The tables text is the one printed from the records.
-    assert format_report(build_tables(rec.results)) == format_report(rec.tables)
+    assert build_tables(rec.results) == rec.tables
 
 
 def _broken(tmp_path, edit):
@@ -321,16 +325,31 @@ def test_evaluate_cli_rejects_bad_options(capsys):
     assert main(["tune", "--campaign", str(Path("/nonexistent/campaign"))]) == 2
 
 
+def _score(labeled: int, fp: int, fn: int) -> Score:
+    """A bunching-only score: `labeled` labels, `fp` false positives, `fn` misses."""
+    return Score.from_dict({"kinds": {k: {"labeled": labeled if k == "bunching" else 0,
+                                          "detected": labeled - fn if k == "bunching" else 0,
+                                          "false_positives": fp if k == "bunching" else 0,
+                                          "false_negatives": fn if k == "bunching" else 0,
+                                          "delays": []}
+                                      for k in ("bunching", "tearing", "sliding")}})
+
+
+def _tables(score: Score, hard: int, caught: int, **fields) -> CampaignTables:
+    """Tables of no trial but a robust estimator's Table III, with `fields` replaced."""
+    return replace(build_tables([]), table3={"robust": EstimatorTotals(
+        score, hard, caught, IN_THE_LOOP)}, **fields)
+
+
 def test_evaluate_targets_say_n_a_when_no_hard_obstruction_was_labeled():
     from mlicut.commands.evaluate import targets_text
 
-    score = {"fp_rate": 0.0, "fn_rate": 0.0}
-    none = targets_text({"table3": {"robust": {"score": score, "hard_obstructions": 0,
-                                               "hard_obstructions_caught": 0}}})
+    none = targets_text(_tables(_score(10, 0, 0), 0, 0))
     assert none[0].endswith("hard obstructions 0/0 n/a (none labeled)")
-    missed = targets_text({"table3": {"robust": {"score": score, "hard_obstructions": 2,
-                                                 "hard_obstructions_caught": 1}}})
+    missed = targets_text(_tables(_score(10, 0, 0), 2, 1))
     assert missed[0].endswith("hard obstructions 1/2 NOT met")
+    unlabeled = targets_text(_tables(_score(0, 0, 0), 0, 0))
+    assert unlabeled[0].startswith("targets (robust): FP rate - <= 5% n/a; FN rate - <= 2% n/a")
 
 
 def test_travel_is_reported_under_gradual_for_a_gradual_pile_up():
@@ -356,12 +375,10 @@ def test_travel_is_reported_under_gradual_for_a_gradual_pile_up():
 def test_evaluate_targets_include_finished_cuts_and_travel():
     from mlicut.commands.evaluate import targets_text
 
-    score = {"fp_rate": 0.03, "fn_rate": 0.0}
-    lines = targets_text({
-        "table3": {"robust": {"score": score, "hard_obstructions": 1,
-                              "hard_obstructions_caught": 1}},
-        "counts": {"ok": 22, "finished": 21},
-        "travel_after_onset_mm": {"bunching": [0.5, 1.9], "gradual": [4.0, 6.5]}})
+    empty = build_tables([])
+    lines = targets_text(_tables(
+        _score(100, 3, 0), 1, 1, counts=replace(empty.counts, ok=22, finished=21),
+        travel_after_onset_mm={"bunching": (0.5, 1.9), "gradual": (4.0, 6.5)}))
     assert "FP rate 3% <= 5% met" in lines[0] and "FN rate 0% <= 2% met" in lines[0]
     assert lines[1] == "targets (in the loop): cuts finished 21 of 22 NOT met"
     assert lines[2].endswith("bunching: max 1.9 mm <= 2 mm met")
@@ -548,13 +565,13 @@ def test_a_missed_fault_is_a_failure_in_the_tables_and_the_paper_tables_stay():
     faults = [trial_result(2, fault=fault_hold(*_rows(0.010), "dropout")),
               trial_result(3, fault=fault_hold(*_rows(0.030), "bias_step"))]
     t = build_tables(paper + faults)
-    assert build_tables(paper) == {k: v for k, v in t.items() if k != "faults"}
+    assert build_tables(paper) == replace(t, faults=None)
     text = format_report(t)
     assert "the gate held 1 of 2 faults within 20 ms of the onset; NOT held (a failure):" in text
     assert "      2    dropout   4.99        10  held" in text
     assert "      3  bias_step   4.99        30  FAILED: held after 20 ms" in text
-    assert "faults" not in build_tables(paper) and "Sensor-fault" not in format_report(
-        build_tables(paper))
+    assert "faults" not in build_tables(paper).to_json()
+    assert "Sensor-fault" not in format_report(build_tables(paper))
     assert targets_text(t)[-1] == "targets (sensor faults): held within 20 ms 1 of 2 NOT met"
     # The fault outcome is in the record's JSON, and only in a fault trial's.
     assert "fault" not in paper[0].to_json()

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from mlicut.campaign import build_tables
 from mlicut.campaign_records import (
     CampaignDesign,
     CampaignRecord,
@@ -56,7 +57,8 @@ def _write_campaign(folder: Path, results: list, estimator: str = "paper") -> No
     design = CampaignDesign(trials=len(results), seed=0, estimator=estimator,
                             monitor_overrides={}, compare=False, scheduled={},
                             definitions=Definitions(50, 0.003, 3.0, 3.0))
-    CampaignRecord(design=design, trials=(), results=tuple(results), tables={},
+    CampaignRecord(design=design, trials=(), results=tuple(results),
+                   tables=build_tables(results),
                    timing=CampaignTiming(1.0, 1, None, 1.0, 80.0)).write(
         folder / "campaign.json")
 

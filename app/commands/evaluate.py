@@ -27,6 +27,7 @@ import math
 import sys
 from pathlib import Path
 
+from mlicut.campaign_records import CampaignTables
 from mlicut.diagrams.scenario import SEED_MAX
 from mlicut.options import Range
 
@@ -78,37 +79,36 @@ def _ok(x: float | None, limit: float) -> str:
     return "n/a" if x is None or math.isnan(x) else ("met" if x <= limit else "NOT met")
 
 
-def targets_text(tables: dict) -> list[str]:
+def targets_text(tables: CampaignTables) -> list[str]:
     """Lines comparing the campaign with the detection issue's targets: per estimator FP,
     FN and hard obstructions; for the monitor in the loop also every cut finished and the
-    travel after each onset."""
+    travel after each onset; with fault trials, every fault held within 20 ms."""
     lines = []
-    for est, t3 in tables["table3"].items():
-        sc = t3["score"]
-        fp, fn = sc["fp_rate"], sc["fn_rate"]
-        hard_ok = t3["hard_obstructions_caught"] == t3["hard_obstructions"]
-        hard = ("n/a (none labeled)" if not t3["hard_obstructions"]
+    for est, t3 in tables.table3.items():
+        fp, fn = t3.score.fp_rate, t3.score.fn_rate  # NaN with no labels
+        hard_ok = t3.hard_obstructions_caught == t3.hard_obstructions
+        hard = ("n/a (none labeled)" if not t3.hard_obstructions
                 else "met" if hard_ok else "NOT met")
         lines.append(
-            f"targets ({est}): FP rate {'-' if fp is None else f'{100 * fp:.0f}%'} <= "
+            f"targets ({est}): FP rate {'-' if math.isnan(fp) else f'{100 * fp:.0f}%'} <= "
             f"{100 * TARGET_FP:g}% {_ok(fp, TARGET_FP)}; FN rate "
-            f"{'-' if fn is None else f'{100 * fn:.0f}%'} <= {100 * TARGET_FN:g}% "
-            f"{_ok(fn, TARGET_FN)}; hard obstructions {t3['hard_obstructions_caught']}/"
-            f"{t3['hard_obstructions']} {hard}")
-    counts = tables.get("counts", {})
-    if "finished" in counts:
-        done = counts["finished"] == counts["ok"]
-        lines.append(f"targets (in the loop): cuts finished {counts['finished']} of "
-                     f"{counts['ok']} {'met' if done else 'NOT met'}")
-    for mech, mm in sorted(tables.get("travel_after_onset_mm", {}).items()):
+            f"{'-' if math.isnan(fn) else f'{100 * fn:.0f}%'} <= {100 * TARGET_FN:g}% "
+            f"{_ok(fn, TARGET_FN)}; hard obstructions {t3.hard_obstructions_caught}/"
+            f"{t3.hard_obstructions} {hard}")
+    counts = tables.counts
+    done = counts.finished == counts.ok
+    lines.append(f"targets (in the loop): cuts finished {counts.finished} of "
+                 f"{counts.ok} {'met' if done else 'NOT met'}")
+    for mech, mm in sorted(tables.travel_after_onset_mm.items()):
         limit = TARGET_TRAVEL_GRADUAL_MM if mech == "gradual" else TARGET_TRAVEL_MM
         lines.append(f"targets (in the loop): travel after onset, {mech}: max "
                      f"{max(mm):.1f} mm <= {limit:g} mm {_ok(max(mm), limit)}")
-    faults = tables.get("faults")
-    if faults:
-        held = sum(f["held"] for f in faults)
-        lines.append(f"targets (sensor faults): held within {1000 * faults[0]['limit_s']:g} ms "
-                     f"{held} of {len(faults)} {'met' if held == len(faults) else 'NOT met'}")
+    if tables.faults:
+        held = sum(f.hold.held for f in tables.faults)
+        n = len(tables.faults)
+        lines.append(f"targets (sensor faults): held within "
+                     f"{1000 * tables.faults[0].hold.limit_s:g} ms {held} of {n} "
+                     f"{'met' if held == n else 'NOT met'}")
     return lines
 
 
@@ -156,4 +156,4 @@ def run(args: argparse.Namespace) -> int:
           f"the monitor) in "
           f"{res.wall_s:.1f} s wall")
     print(f"wrote {out}/ (campaign.json, tables.txt, campaign.png, trial-*/)")
-    return 1 if res.tables["failed"] else 0
+    return 1 if res.tables.failed else 0
