@@ -85,9 +85,7 @@ from mlicut.campaign_records import (
     EstimatorTotals,
     FailedTrial,
     FaultHold,
-    FaultRow,
     OnOffComparison,
-    OnOffRow,
     SteadyRow,
     SteadyState,
     SteadyTables,
@@ -97,6 +95,7 @@ from mlicut.campaign_records import (
     TrialLabel,
     TrialOutcome,
     TrialResult,
+    TrialRow,
     TrialSpec,
     TrialTiming,
     UnfinishedTrial,
@@ -948,7 +947,7 @@ def build_tables(results: Sequence[TrialOutcome]) -> CampaignTables:
             travel.setdefault(a.mechanism, []).append(a.travel_mm)
     return CampaignTables(
         table3=table3, steady=steady,
-        on_off=tuple(OnOffRow(r.index, r.on_off) for r in ok if r.on_off is not None),
+        on_off=tuple(TrialRow(r.index, r.on_off) for r in ok if r.on_off is not None),
         failed=failed,
         counts=TrialCounts(
             trials=len(results), ok=len(ok), failed=len(failed),
@@ -964,7 +963,7 @@ def build_tables(results: Sequence[TrialOutcome]) -> CampaignTables:
                          if r.unfinished_reason),
         travel_after_onset_mm={k: tuple(v) for k, v in travel.items()},
         # Only with fault trials: a campaign without them keeps its tables.
-        faults=tuple(FaultRow(r.index, r.fault) for r in faulted) if faulted else None)
+        faults=tuple(TrialRow(r.index, r.fault) for r in faulted) if faulted else None)
 
 
 def _f(x: float | None, fmt: str) -> str:
@@ -1020,12 +1019,12 @@ def format_report(tables: CampaignTables) -> str:
                  f"{'off (mm)':>8s}  {'peak on':>7s} {'off (N)':>7s}  {'stop on':>7s} "
                  f"{'off (s)':>7s}")
     for row in tables.on_off:
-        r = row.comparison
+        r = row.record
         lines.append(f"  {row.trial:5d} {r.mechanism:>16s} {r.onset_s:6.2f}  "
                      f"{_f(r.travel_mm_on, '9.1f')} {_f(r.travel_mm_off, '8.1f')}  "
                      f"{_f(r.peak_N_on, '7.2f')} {_f(r.peak_N_off, '7.2f')}  "
                      f"{_f(r.stop_delay_s_on, '7.2f')} {_f(r.stop_delay_s_off, '7.2f')}")
-    paired = [row.comparison for row in tables.on_off if row.comparison.travel_mm_off is not None]
+    paired = [row.record for row in tables.on_off if row.record.travel_mm_off is not None]
     if paired:
         mean = {k: float(np.mean([getattr(r, k) for r in paired]))
                 for k in ("travel_mm_on", "travel_mm_off", "peak_N_on", "peak_N_off")}
@@ -1036,18 +1035,18 @@ def format_report(tables: CampaignTables) -> str:
     return "\n".join(lines)
 
 
-def _fault_lines(faults: Sequence[FaultRow] | None) -> list[str]:
+def _fault_lines(faults: Sequence[TrialRow[FaultHold]] | None) -> list[str]:
     """The fault trials' table: per trial whether the gate held within the limit."""
     if not faults:
         return []
-    held = sum(f.hold.held for f in faults)
-    limit_ms = 1000 * faults[0].hold.limit_s
+    held = sum(f.record.held for f in faults)
+    limit_ms = 1000 * faults[0].record.limit_s
     lines = ["", f"Sensor-fault trials: the gate held {held} of {len(faults)} faults within "
                  f"{limit_ms:g} ms of the onset"
              + ("" if held == len(faults) else "; NOT held (a failure):"),
              f"  {'trial':>5s} {'fault':>10s} {'onset':>6s} {'hold (ms)':>9s}  verdict"]
     for row in faults:
-        f = row.hold
+        f = row.record
         hold = "-" if f.hold_s is None else f"{1000 * f.hold_s:9.0f}"
         onset = "-" if f.onset_s is None else f"{f.onset_s:6.2f}"
         why = ("held" if f.held else "FAILED: " + (
@@ -1095,16 +1094,16 @@ def plot_campaign(path: Path, results: Sequence[TrialOutcome],
         ax[0, 1].set_ylabel("F_c,steady (N)")
         ax[0, 1].set_title(f"steady estimates ({est0}); grey: F_t at 3 N = 4..8 N")
         ax[0, 1].legend(fontsize=7)
-    pairs = [row for row in tables.on_off if row.comparison.travel_mm_off is not None]
+    pairs = [row for row in tables.on_off if row.record.travel_mm_off is not None]
     idx = np.arange(len(pairs))
     for a, (k_on, k_off, ylab) in zip(ax[1], (("travel_mm_on", "travel_mm_off",
                                                 "travel after onset (mm)"),
                                                ("peak_N_on", "peak_N_off",
                                                 "peak F_t after onset (N)")), strict=True):
-        a.bar(idx - 0.2, [getattr(p.comparison, k_on) for p in pairs], 0.4, label="monitor on")
-        a.bar(idx + 0.2, [getattr(p.comparison, k_off) for p in pairs], 0.4,
+        a.bar(idx - 0.2, [getattr(p.record, k_on) for p in pairs], 0.4, label="monitor on")
+        a.bar(idx + 0.2, [getattr(p.record, k_off) for p in pairs], 0.4,
               label="monitor off")
-        a.set_xticks(idx, [f"{p.trial} {p.comparison.mechanism.replace('_', ' ')}"
+        a.set_xticks(idx, [f"{p.trial} {p.record.mechanism.replace('_', ' ')}"
                            for p in pairs],
                      fontsize=7, rotation=90)
         a.set_ylabel(ylab)

@@ -22,7 +22,7 @@ import json
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Generic, TypeVar
 
 from mlicut.diagrams.scenario import Scenario, scenario_from_dict, scenario_to_dict
 from mlicut.monitor.conditions import ANOMALY_KINDS
@@ -32,6 +32,7 @@ from mlicut.monitor.scoring import Event, KindScore, Label, Score
 from mlicut.systems.sensor_faults import FAULT_KINDS
 
 CATEGORIES = ("fc-excited", "fc", "no-fc")
+R = TypeVar("R")
 IN_THE_LOOP = "in the loop"  # EstimatorResult.source of the monitor that flew the trial
 REPLAYED = "replayed on the log"
 
@@ -637,37 +638,22 @@ class UnfinishedTrial:
 
 
 @dataclass(frozen=True)
-class OnOffRow:
-    """A row of the monitor-on versus off table: a trial's first labeled anomaly."""
+class TrialRow(Generic[R]):
+    """A row of a table: one trial's record (an OnOffComparison: the monitor-on versus
+    off table; a FaultHold: the sensor-fault table) and the trial's index."""
 
     trial: int
-    comparison: OnOffComparison
+    record: R
 
     def to_json(self) -> dict[str, Any]:
-        """JSON form: the comparison's fields, then ``trial``."""
-        return self.comparison.to_json() | {"trial": self.trial}
+        """JSON form: the record's fields, then ``trial``."""
+        return self.record.to_json() | {"trial": self.trial}
 
     @classmethod
-    def from_json(cls, data: Any, *, source: object = None, name: str = "") -> OnOffRow:
-        """Inverse of :meth:`to_json`."""
-        return cls(*_with_trial(OnOffComparison, data, source, name))
-
-
-@dataclass(frozen=True)
-class FaultRow:
-    """A row of the sensor-fault table: whether the gate held a fault trial's fault."""
-
-    trial: int
-    hold: FaultHold
-
-    def to_json(self) -> dict[str, Any]:
-        """JSON form: the hold's fields, then ``trial``."""
-        return self.hold.to_json() | {"trial": self.trial}
-
-    @classmethod
-    def from_json(cls, data: Any, *, source: object = None, name: str = "") -> FaultRow:
-        """Inverse of :meth:`to_json`."""
-        return cls(*_with_trial(FaultHold, data, source, name))
+    def from_json(cls, data: Any, record: type, *, source: object = None,
+                  name: str = "") -> TrialRow:
+        """Inverse of :meth:`to_json`, the record of class `record`."""
+        return cls(*_with_trial(record, data, source, name))
 
 
 def _with_trial(cls: type, data: Any, source: object, name: str) -> tuple[int, Any]:
@@ -705,14 +691,14 @@ class CampaignTables:
 
     table3: dict[str, EstimatorTotals]
     steady: dict[str, SteadyTables]
-    on_off: tuple[OnOffRow, ...]
+    on_off: tuple[TrialRow[OnOffComparison], ...]
     failed: tuple[FailedTrial, ...] = param()
     counts: TrialCounts = param()
     not_reached: dict[str, int]  # unreached anomalies per scored kind, and hard obstructions
     unreached_trials: tuple[UnreachedTrial, ...] = param()
     unfinished: tuple[UnfinishedTrial, ...] = param()
     travel_after_onset_mm: dict[str, tuple[float, ...]]  # mm, per mechanism group
-    faults: tuple[FaultRow, ...] | None = None  # only a campaign with fault trials
+    faults: tuple[TrialRow[FaultHold], ...] | None = None  # only with fault trials
 
     def to_json(self) -> dict[str, Any]:
         """JSON form (``faults`` only for a campaign with fault trials)."""
@@ -733,22 +719,22 @@ class CampaignTables:
     def from_json(cls, data: Any, *, source: object = None,
                   name: str = "") -> CampaignTables:
         """Inverse of :meth:`to_json`."""
-        def rows(parse: Callable[..., Any]) -> Callable[[Any, str], Any]:
-            return lambda v, w: _items(v, source, w,
-                                       lambda x, u: parse(x, source=source, name=u))
+        def rows(record: type) -> Callable[[Any, str], Any]:
+            return lambda v, w: _items(v, source, w, lambda x, u: TrialRow.from_json(
+                x, record, source=source, name=u))
 
         return _load(cls, data, source, name, {
             "table3": lambda v, w: _mapping(v, source, w, lambda x, u: EstimatorTotals.
                                             from_json(x, source=source, name=u)),
             "steady": lambda v, w: _mapping(v, source, w, lambda x, u: load(
                 SteadyTables, x, source=source, name=u)),
-            "on_off": rows(OnOffRow.from_json),
+            "on_off": rows(OnOffComparison),
             "not_reached": lambda v, w: _mapping(v, source, w, lambda x, u: _number(
                 x, source, u, int)),
             "travel_after_onset_mm": lambda v, w: _mapping(v, source, w, lambda x, u: tuple(
                 _number(y, source, f"{u}[{i}]", float)
                 for i, y in enumerate(_array(x, source, u), start=1))),
-            "faults": rows(FaultRow.from_json),
+            "faults": rows(FaultHold),
         })
 
 

@@ -104,10 +104,10 @@ def targets_text(tables: CampaignTables) -> list[str]:
         lines.append(f"targets (in the loop): travel after onset, {mech}: max "
                      f"{max(mm):.1f} mm <= {limit:g} mm {_ok(max(mm), limit)}")
     if tables.faults:
-        held = sum(f.hold.held for f in tables.faults)
+        held = sum(f.record.held for f in tables.faults)
         n = len(tables.faults)
         lines.append(f"targets (sensor faults): held within "
-                     f"{1000 * tables.faults[0].hold.limit_s:g} ms {held} of {n} "
+                     f"{1000 * tables.faults[0].record.limit_s:g} ms {held} of {n} "
                      f"{'met' if held == n else 'NOT met'}")
     return lines
 
