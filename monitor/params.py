@@ -62,7 +62,8 @@ class MonitorParams:
             anomalous (-).
         model_sigma: standard deviation of the force model's own error, the material's
             variation that the estimate does not follow at once (N).
-        persistence: consecutive anomalous samples before a flag (samples, integer >= 1).
+        persistence: net anomalous samples before a flag: each other reading takes one
+            off (samples, integer >= 1).
         slow_motion_threshold: below this speed the blade is at rest (m/s); slow cuts
             above it are judged.
         rest_time: a stop at least this long makes the next motion a restart from rest (s).

@@ -29,8 +29,10 @@ equations). Per sample, in this order:
    expected breakaway after a restart from rest. Gradual pile-ups: BUNCHING also if the
    tracker's prediction rises above a slow reference estimate's by more than
    drift_margin + sigma_k sigma_d (a rise of the resistance faster than the seam drifts).
-   A condition must hold for ``persistence`` consecutive samples; while it is pending the
-   estimator does not learn (so an onset is not absorbed).
+   A condition is flagged once its samples outnumber the other readings by
+   ``persistence`` (each other reading takes one count off, so a stick-slipping bunching
+   still adds up); while it is pending the estimator does not learn (so an onset is not
+   absorbed).
 7. NORMAL: the tracker and the reference update (random-walk Kalman filters whose process
    noise is proportional to the length of fresh tape cut since the last update: the
    material varies along the seam, not with time), unless the breakaway is still settling
@@ -204,9 +206,8 @@ class RobustTaskMonitor(TaskMonitor):
             reason = Reason.BEHIND_FRONT if not at_front else Reason.RUN_IN
             bound = p.sigma_k * sigma + p.breakaway_allowance
             self._bound = bound
-            if r <= bound:
-                return self._quiet(f_hat, r, slope, reason)
-            return self._judge(Condition.BUNCHING, f_hat, r, slope, reason)
+            found = Condition.BUNCHING if r > bound else Condition.NORMAL
+            return self._judge(found, f_hat, r, slope, reason)
 
         since_restart = t - self._t_restart
         allowance = p.breakaway_allowance * math.exp(-since_restart / p.breakaway_tau)
@@ -226,10 +227,9 @@ class RobustTaskMonitor(TaskMonitor):
             r = f_t - f_hat
             sigma = self.prediction_sigma(f_n)
             found = self._classify(f_t, f_n, r, sigma, allowance)
-        if found != Condition.NORMAL:
+        if found != Condition.NORMAL or self._pending != Condition.NORMAL:
+            # A normal sample while a condition is pending is judged, not learned from.
             return self._judge(found, f_hat, r, slope, Reason.ANOMALY)
-        self._count = 0
-        self._pending = Condition.NORMAL
         if allowance > 0.1 * sigma:
             self._e_prev = math.nan
             return self._out(Condition.NORMAL, f_hat, r, slope, False, Reason.SETTLING)
@@ -286,14 +286,24 @@ class RobustTaskMonitor(TaskMonitor):
 
     def _judge(self, found: Condition, f_hat: float, r: float, slope: float,
                reason: Reason) -> MonitorOutput:
-        """Persistence: `found` must hold for `persistence` samples; nothing is learned."""
+        """Persistence, nothing learned: a condition is flagged once it has outnumbered
+        the other readings by `persistence` samples. Each sample of the pending kind adds
+        one count, each other reading (normal or another kind) takes one off, and the
+        pending kind changes only at zero. A strict run of `persistence` never formed in
+        a stick-slipping bunching (development campaign seed 0, trial 3: F_t swinging
+        between 3 and 14 N at 7 Hz against a prediction of 6 N, each slip reading normal
+        or sliding), while the leak still ignores isolated outliers."""
         self._e_prev = math.nan
-        if found == Condition.NORMAL:
-            self._count = 0
-            self._pending = Condition.NORMAL
+        if found == self._pending and found != Condition.NORMAL:
+            # Capped: once the anomaly ends, the flag stops at the next normal reading.
+            self._count = min(self._count + 1, self._rp.persistence)
+        elif self._count > 1:
+            self._count -= 1
+        else:
+            self._count = 0 if found == Condition.NORMAL else 1
+            self._pending = found
+        if self._pending == Condition.NORMAL:
             return self._out(Condition.NORMAL, f_hat, r, slope, False, reason)
-        self._count = self._count + 1 if found == self._pending else 1
-        self._pending = found
         if self._count >= self._rp.persistence:
             self._abort = True
             self._flagged = found

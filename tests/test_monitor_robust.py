@@ -376,3 +376,25 @@ def test_a_blade_blocked_from_its_first_contact_is_caught_during_the_run_in() ->
     outs = run(robust(), tr)
     flagged = tr["t"][conditions(outs) == Condition.BUNCHING]
     assert flagged.size and flagged[0] < 1.0
+
+
+def test_a_stick_slipping_bunching_is_flagged_though_its_slips_read_normal() -> None:
+    """Development campaign seed 0, trial 3: in a bunching the blade stick-slips, F_t
+    sticking 5 N above the prediction for 3 samples, then slipping 3 N below it for one.
+    A strict run of `persistence` anomalous samples never forms; the tally does."""
+    tr = trace(12.0)
+    k = np.arange(tr["t"].size)
+    bunching = tr["t"] >= 6.0
+    tr["f_t"] = tr["f_t"] + np.where(bunching, np.where(k % 4 == 3, -3.0, 5.0), 0.0)
+    cond = conditions(run(robust(), tr))
+    assert not cond[~bunching].any()
+    flagged = tr["t"][cond == Condition.BUNCHING]
+    # 3 up and 1 down: 8 net counts after 14 samples (0.14 s).
+    assert flagged.size and 6.0 <= flagged[0] <= 6.2
+
+
+def test_isolated_outliers_one_sample_in_three_are_not_a_condition() -> None:
+    tr = trace(12.0)
+    k = np.arange(tr["t"].size)
+    tr["f_t"] = tr["f_t"] + np.where((tr["t"] >= 6.0) & (k % 3 == 0), 5.0, 0.0)
+    assert not conditions(run(robust(), tr)).any()
