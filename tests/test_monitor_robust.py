@@ -398,3 +398,47 @@ def test_isolated_outliers_one_sample_in_three_are_not_a_condition() -> None:
     k = np.arange(tr["t"].size)
     tr["f_t"] = tr["f_t"] + np.where((tr["t"] >= 6.0) & (k % 3 == 0), 5.0, 0.0)
     assert not conditions(run(robust(), tr)).any()
+
+
+@pytest.mark.parametrize("k", [1, 2, 3])
+def test_the_tally_switches_kind_only_after_the_pending_count_has_run_out(k: int) -> None:
+    """k BUNCHING samples, then a sustained slide: the first k - 1 sliding samples take the
+    bunching's count down to 1, the k-th makes SLIDING pending, and it is flagged at the
+    (k + persistence - 1)-th sliding sample, not earlier or later."""
+    tr = trace(12.0)
+    i0 = int(np.searchsorted(tr["t"], 6.0))
+    tr["f_t"][i0:i0 + k] += 5.0
+    tr["f_t"][i0 + k:] -= 5.0
+    cond = conditions(run(robust(), tr))
+    p = MonitorParams(estimator="robust").persistence
+    flagged = np.flatnonzero(cond)
+    assert flagged.size and cond[flagged[0]] == Condition.SLIDING
+    assert flagged[0] - (i0 + k) + 1 == k + p - 1
+
+
+def test_every_output_reports_what_it_judged() -> None:
+    """On every sample kind (no contact, run-in, rest, settling, pending, flagged, behind the
+    front, learned): the residual is F_t minus the reported prediction, `updated` is set
+    exactly on UPDATED samples, and the slope is a float (NaN while the window fills)."""
+    tr = trace(30.0)
+    tr["f_n"][:20] = 0.0  # no contact at first
+    rest = (tr["t"] >= 8.0) & (tr["t"] < 9.0)
+    tr["speed"][rest] = 0.0
+    back = (tr["t"] >= 20.0) & (tr["t"] < 21.0)
+    tr["speed"][back] = -0.003
+    tr["s"] = np.cumsum(tr["speed"]) * DT
+    tr["f_t"] = tr["f_t"] + 4.0 * ((tr["t"] >= 14.0) & (tr["t"] < 15.0))
+    mon = robust()
+    f_t = tr["f_t"] + tr["nt"]
+    # Contact from |F_n| (no flag given), so the first samples are out of contact.
+    outs = [mon.step(float(t), float(ft), float(fn), float(v), None, float(s))
+            for t, ft, fn, v, s in zip(tr["t"], f_t, tr["f_n"] + tr["nn"], tr["speed"],
+                                       tr["s"], strict=True)]
+    seen = {o.reason for o in outs}
+    assert {Reason.NO_CONTACT, Reason.RUN_IN, Reason.NOT_MOVING, Reason.SETTLING,
+            Reason.ANOMALY, Reason.BEHIND_FRONT, Reason.UPDATED} <= seen
+    assert (conditions(outs) == Condition.BUNCHING).any()
+    for o, ft in zip(outs, f_t, strict=True):
+        assert type(o.f_t_hat) is float and type(o.slope) is float
+        assert o.residual == pytest.approx(ft - o.f_t_hat, abs=1e-12)
+        assert o.updated == (o.reason == Reason.UPDATED)
