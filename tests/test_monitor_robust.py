@@ -442,3 +442,54 @@ def test_every_output_reports_what_it_judged() -> None:
         assert type(o.f_t_hat) is float and type(o.slope) is float
         assert o.residual == pytest.approx(ft - o.f_t_hat, abs=1e-12)
         assert o.updated == (o.reason == Reason.UPDATED)
+
+
+def test_a_tension_cut_raises_nothing_until_it_tears_and_then_says_tearing() -> None:
+    """The tension strategy (F_n < 0, the blade pulling the tape up): a normal cut is
+    NORMAL throughout, and a loss of the cutting force reads TEARING, never SLIDING."""
+    tr = trace(20.0, fn=-3.0)
+    tr["f_t"] = MU * np.abs(tr["f_n"]) + FC
+    cond = conditions(run(robust(), tr))
+    assert not cond.any()
+    torn = tr["t"] >= 12.0
+    tr["f_t"] = np.where(torn, MU * np.abs(tr["f_n"]) + 0.2 * FC, tr["f_t"])
+    cond = conditions(run(robust(), tr))
+    assert not cond[~torn].any()
+    assert set(cond[torn]) == {Condition.NORMAL, Condition.TEARING}
+    # In compression the same loss is SLIDING.
+    tr = trace(20.0)
+    tr["f_t"] = np.where(torn, MU * np.abs(tr["f_n"]) + 0.2 * FC, tr["f_t"])
+    assert set(conditions(run(robust(), tr))[torn]) == {Condition.NORMAL, Condition.SLIDING}
+
+
+def test_an_update_that_would_make_either_estimate_negative_is_rejected_whole() -> None:
+    """A material with no cutting resistance (F_c = 0) and mu = 0.3 under a nearly constant
+    F_n: with mu held near its prior 0.56 the data ask for F̂_c < 0. Each such update is
+    rejected whole
+    (reason negative_estimate, both estimates kept), so neither estimate is ever negative."""
+    tr = trace(20.0, noise=0.2)
+    tr["f_t"] = 0.3 * np.abs(tr["f_n"])
+    outs = run(robust(), tr)
+    assert any(o.reason == Reason.NEGATIVE_ESTIMATE for o in outs)
+    assert all(o.mu_hat >= 0.0 and o.fc_hat >= 0.0 for o in outs)
+    for prev, o in zip(outs[:-1], outs[1:], strict=True):
+        if o.reason == Reason.NEGATIVE_ESTIMATE:
+            assert (o.mu_hat, o.fc_hat) == (prev.mu_hat, prev.fc_hat)
+
+
+@pytest.mark.parametrize(("fn", "kind"), [(0.7, Condition.SLIDING),
+                                          (-0.7, Condition.TEARING),
+                                          (0.0, Condition.NORMAL)])
+def test_table_one_sign_rule_holds_at_light_contact_and_at_exactly_zero(
+        fn: float, kind: Condition) -> None:
+    """A loss of the cutting force under a light touch (|F_n| 0.7 N, contact flag given):
+    SLIDING for F_n > 0, TEARING for F_n < 0 (Table I's sign rule, with no margin on F_n),
+    and at F_n exactly 0 neither."""
+    tr = trace(20.0, fn=fn, noise=0.0)
+    tr["f_n"] = np.full_like(tr["t"], fn)
+    lost = tr["t"] >= 12.0
+    tr["f_t"] = np.where(lost, 0.2 * FC, MU * abs(fn) + FC)
+    cond = conditions(run(robust(), tr))
+    assert not cond[~lost].any()
+    assert set(cond[lost]) == ({Condition.NORMAL} if kind == Condition.NORMAL
+                               else {Condition.NORMAL, kind})
