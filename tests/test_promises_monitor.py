@@ -216,3 +216,18 @@ def test_batch_kalman_equals_scalar_with_the_covariance_at_its_cap():
         np.testing.assert_array_equal(batch.mu_hat[:, j], ref.mu_hat)
         np.testing.assert_array_equal(batch.fc_hat[:, j], ref.fc_hat)
     assert not np.array_equal(batch.mu_hat[:, 0], batch.mu_hat[:, 2])  # the cap acted
+
+
+def test_the_readme_lists_every_reason_code_of_the_log() -> None:
+    """README "a run folder" documents log.csv's `reason` column code by code; a Reason
+    added without its line there (7-12 were missing once) fails here."""
+    import re
+    from pathlib import Path
+
+    from mlicut.monitor import Reason
+
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    listed = re.search(r"`reason` \(0 updated,(.*?)\);", text, re.S)
+    assert listed is not None
+    pairs = re.findall(r"(\d+) ([a-z_]+)", "0 updated," + listed.group(1))
+    assert [(int(n), name) for n, name in pairs] == [(int(r), r.label) for r in Reason]
