@@ -493,3 +493,19 @@ def test_table_one_sign_rule_holds_at_light_contact_and_at_exactly_zero(
     assert not cond[~lost].any()
     assert set(cond[lost]) == ({Condition.NORMAL} if kind == Condition.NORMAL
                                else {Condition.NORMAL, kind})
+
+
+def test_with_a_varying_normal_force_mu_and_fc_are_both_learned() -> None:
+    """Force control with set-point excitation (F_n 3 +- 1.5 N at 0.3 Hz, the paper's
+    proposed variation): the observability test passes, mu gets its process noise and no
+    reversion to the prior, and the tracker finds mu 0.3 and F_c 5 N apart from the prior
+    (0.56, 4 N), as batch least squares does on the same noisy samples (numpy.lstsq)."""
+    tr = trace(40.0)
+    tr["f_n"] = 3.0 + 1.5 * np.sin(2 * np.pi * 0.3 * tr["t"])
+    tr["f_t"] = 0.3 * np.abs(tr["f_n"]) + 5.0
+    mon = robust()
+    assert not conditions(run(mon, tr)).any()
+    h = np.c_[np.abs(tr["f_n"] + tr["nn"]), np.ones(tr["t"].size)]
+    mu_ls, fc_ls = np.linalg.lstsq(h, tr["f_t"] + tr["nt"], rcond=None)[0]
+    mu, fc = mon.estimate
+    assert abs(mu - mu_ls) < 0.05 and abs(fc - fc_ls) < 0.15
