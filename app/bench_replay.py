@@ -8,6 +8,11 @@ the samples per second end to end (wall time of the child: start-up, reading, th
 writing monitor.csv and events.json) and the child's peak resident memory
 (``resource.getrusage(RUSAGE_CHILDREN).ru_maxrss``), against the issue's targets:
 >= 200 000 samples/s and <= 300 MB for 5 million rows.
+
+Then, in this process on the trace's first ``STAGE_ROWS`` rows, where the time goes: the
+reading, the monitor, the writing of monitor.csv, and within the writing the bare repr()
+of its float cells (the shortest exact text of a float, which monitor.csv promises). The
+target's budget is 5 us per sample for all of it.
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ from mlicut.options import Range
 TARGET_RATE = 200_000.0  # samples/s end to end
 TARGET_RSS_MB = 300.0  # for 5 million rows
 GEN_CHUNK = 200_000  # rows generated and written at a time
+STAGE_ROWS = 100_000  # rows of the per-stage breakdown
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -76,10 +82,12 @@ def run(args: argparse.Namespace) -> int:
             return done.returncode
         rss_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0  # KiB
         events = json.loads((Path(tmp) / "out" / "events.json").read_text())
+        stages = stage_costs(trace, args.estimator, Path(tmp) / "stage.csv")
     rate = args.rows / wall
     figures = {"rows": args.rows, "estimator": args.estimator, "wall_s": round(wall, 2),
                "samples_per_s": round(rate), "peak_rss_mb": round(rss_mb, 1),
-               "events": len(events["events"]), "trace_generation_s": round(gen_s, 2)}
+               "events": len(events["events"]), "trace_generation_s": round(gen_s, 2),
+               "stage_us_per_sample": {k: round(v, 2) for k, v in stages.items()}}
     if args.json:
         print(json.dumps(figures, indent=2))
         return 0
@@ -88,4 +96,38 @@ def run(args: argparse.Namespace) -> int:
           f"{TARGET_RATE:,.0f}: {verdict(rate >= TARGET_RATE)}), peak RSS {rss_mb:.0f} MB "
           f"(target <= {TARGET_RSS_MB:.0f} for 5M rows: {verdict(rss_mb <= TARGET_RSS_MB)}); "
           f"{len(events['events'])} events")
+    print(f"  per sample, in process over the first {STAGE_ROWS:,} rows: read "
+          f"{stages['read']:.2f} us, monitor {stages['monitor']:.2f} us, write "
+          f"{stages['write']:.2f} us (of which repr() of its float cells "
+          f"{stages['repr']:.2f} us); the target allows 1e6 / {TARGET_RATE:,.0f} = "
+          f"{1e6 / TARGET_RATE:.1f} us for everything")
     return 0
+
+
+def stage_costs(trace: Path, estimator: str, scratch: Path) -> dict[str, float]:
+    """Microseconds per sample of each stage of a replay (see the module docstring)."""
+    import itertools
+
+    from mlicut.monitor.io import MonitorCsv, iter_trace
+    from mlicut.monitor.params import MonitorParams
+    from mlicut.monitor.task_monitor import OUTPUT_FIELDS, run_monitor
+
+    t0 = time.perf_counter()
+    tr = next(iter_trace(trace, STAGE_ROWS))
+    t1 = time.perf_counter()
+    run = run_monitor(MonitorParams(estimator=estimator), tr.t, tr.f_t, tr.f_n, tr.speed,
+                      tr.in_contact, tr.s)
+    t2 = time.perf_counter()
+    out = MonitorCsv(scratch)
+    out.write(tr.t, run)
+    out.commit()
+    t3 = time.perf_counter()
+    floats = [tr.t.tolist()] + [getattr(run, f).tolist() for f in OUTPUT_FIELDS
+                                if getattr(run, f).dtype == np.float64]
+    t4 = time.perf_counter()
+    for _ in map(repr, itertools.chain.from_iterable(floats)):
+        pass
+    t5 = time.perf_counter()
+    n = tr.t.size / 1e6
+    return {"read": (t1 - t0) / n, "monitor": (t2 - t1) / n, "write": (t3 - t2) / n,
+            "repr": (t5 - t4) / n}

@@ -19,6 +19,7 @@ import itertools
 import json
 import math
 import os
+import warnings
 from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -58,40 +59,59 @@ def _iter_rows(path: Path, required: Sequence[str]
     """Header and an iterator over (line number, cells) of a CSV file, read as it goes;
     checks required columns and row widths."""
     f = _open_csv(path)
-    rows = _guard(path, f, enumerate(csv.reader(f), start=1))
+    rows = _guard(path, enumerate(csv.reader(f), start=1), f)
+    try:
+        _, header = _header(path, rows, required)
+    except InputError:
+        f.close()
+        raise
+
+    def body() -> Iterator[tuple[int, list[str]]]:
+        with f:
+            yield from _body(path, len(header), rows)
+
+    return header, body()
+
+
+def _header(path: Path, rows: Iterator[tuple[int, list[str]]], required: Sequence[str]
+            ) -> tuple[int, list[str]]:
+    """(line number, names) of the first non-blank row; every required column present."""
     first = next(((line, r) for line, r in rows if any(c.strip() for c in r)), None)
     if first is None:
         raise InputError("empty file: expected a header row", path=path, line=1)
     header_line, header = first[0], [h.strip() for h in first[1]]
     for col in required:
         if col not in header:
-            f.close()
             raise InputError(f"missing column (header has: {', '.join(header)})", path=path,
                              line=header_line, field=col)
-
-    def body() -> Iterator[tuple[int, list[str]]]:
-        with f:
-            for line, r in rows:
-                if not any(c.strip() for c in r):
-                    continue
-                if len(r) != len(header):
-                    raise InputError(f"{len(r)} cells where the header has {len(header)}",
-                                     path=path, line=line)
-                yield line, r
-
-    return header, body()
+    return header_line, header
 
 
-def _guard(path: Path, f, rows: Iterator[tuple[int, list[str]]]
+def _body(path: Path, width: int, rows: Iterator[tuple[int, list[str]]]
+          ) -> Iterator[tuple[int, list[str]]]:
+    """The non-blank rows, each `width` cells wide."""
+    for line, r in rows:
+        if not any(c.strip() for c in r):
+            continue
+        if len(r) != width:
+            raise InputError(f"{len(r)} cells where the header has {width}", path=path,
+                             line=line)
+        yield line, r
+
+
+def _guard(path: Path, rows: Iterator[tuple[int, list[str]]], f=None
            ) -> Iterator[tuple[int, list[str]]]:
-    """`rows` with decoding and CSV errors as InputErrors (they surface while reading)."""
+    """`rows` with decoding and CSV errors as InputErrors (they surface while reading);
+    closes `f`, if given, on such an error."""
     try:
         yield from rows
     except OSError as e:
-        f.close()
+        if f is not None:
+            f.close()
         raise InputError(f"cannot read file: {e.strerror}", path=path) from None
     except (UnicodeDecodeError, csv.Error) as e:
-        f.close()
+        if f is not None:
+            f.close()
         raise InputError(f"not a readable CSV file: {e}", path=path) from None
 
 
@@ -128,6 +148,12 @@ def iter_trace(path: str | Path, chunk_rows: int = 100_000) -> Iterator[Trace]:
     """Read a trace CSV in chunks of at most `chunk_rows` samples, as it goes (memory flat
     in the file's length); the chunks joined are :func:`read_trace`'s trace.
 
+    Two readers give the same trace: numpy's C parser (``np.loadtxt``) takes each chunk of
+    lines whole, and the cell-by-cell reader below (Python's ``float`` and the csv module)
+    takes over from the first chunk the fast one refuses (a quoted cell, a text column, a
+    ragged or malformed row, ...) to the end of the file, and names the bad line. Both
+    parse a number to the correctly rounded float; the fast one is ~10x faster.
+
     Raises:
         InputError: as :func:`read_trace`, when the reading reaches the bad line (chunks
             before it have been yielded).
@@ -135,34 +161,112 @@ def iter_trace(path: str | Path, chunk_rows: int = 100_000) -> Iterator[Trace]:
     if chunk_rows < 1:
         raise ValueError("chunk_rows must be >= 1")
     path = Path(path)
-    header, body = _iter_rows(path, TRACE_COLUMNS)
-    idx = [(c, header.index(c)) for c in TRACE_COLUMNS]
-    ic = header.index("in_contact") if "in_contact" in header else -1
-    is_ = header.index("s") if "s" in header else -1
-    empty = True
-    while True:
-        cols: dict[str, list[float]] = {c: [] for c in TRACE_COLUMNS}
-        contact: list[bool] = []
-        position: list[float] = []
-        for line, r in itertools.islice(body, chunk_rows):
-            for c, i in idx:
-                cols[c].append(_number(r[i], path, line, c))
-            if is_ >= 0:
-                position.append(_number(r[is_], path, line, "s"))
-            if ic >= 0:
-                cell = r[ic].strip()
-                if cell not in ("0", "1"):
-                    raise InputError(f"in_contact must be 0 or 1, got {cell!r}", path=path,
-                                     line=line, field="in_contact")
-                contact.append(cell == "1")
-        if not cols["t"]:
-            if empty:
-                raise InputError("no samples after the header", path=path, line=2)
-            return
-        empty = False
-        yield Trace(*(np.array(cols[c], dtype=float) for c in TRACE_COLUMNS),
-                    np.array(contact, dtype=bool) if ic >= 0 else None,
-                    np.array(position, dtype=float) if is_ >= 0 else None)
+    try:
+        # Universal newlines: the csv module's own files end their lines with \r\n.
+        f = path.open(encoding="utf-8-sig")
+    except OSError as e:
+        raise InputError(f"cannot read file: {e.strerror}", path=path) from None
+    with f:
+        lines_of_f = _lines(path, f)
+        rows = _guard(path, enumerate(csv.reader(lines_of_f), start=1))
+        header_line, header = _header(path, rows, TRACE_COLUMNS)
+        layout = _TraceLayout(header)
+        line = header_line  # the last line read
+        empty = True
+        while lines := list(itertools.islice(lines_of_f, chunk_rows)):
+            trace = layout.parse_fast(lines)
+            if trace is None:  # the cell-by-cell reader, from these lines to the end
+                body = _body(path, len(header), _guard(path, enumerate(
+                    csv.reader(itertools.chain(lines, lines_of_f)), start=line + 1)))
+                for trace in layout.parse_slow(path, body, chunk_rows):
+                    empty = False
+                    yield trace
+                break
+            line += len(lines)
+            if trace.t.size:
+                empty = False
+                yield trace
+        if empty:
+            raise InputError("no samples after the header", path=path, line=2)
+
+
+def _lines(path: Path, f) -> Iterator[str]:
+    """The file's lines, with decoding errors as InputErrors."""
+    try:
+        yield from f  # (closing this generator closes the file: make one per file)
+    except UnicodeDecodeError as e:
+        raise InputError(f"not a readable CSV file: {e}", path=path) from None
+    except OSError as e:
+        raise InputError(f"cannot read file: {e.strerror}", path=path) from None
+
+
+class _TraceLayout:
+    """Where a trace CSV's columns are (from its header), and the two ways to read rows."""
+
+    def __init__(self, header: list[str]) -> None:
+        self.width = len(header)
+        self.idx = [(c, header.index(c)) for c in TRACE_COLUMNS]
+        self.ic = header.index("in_contact") if "in_contact" in header else -1
+        self.is_ = header.index("s") if "s" in header else -1
+
+    def _trace(self, cols: dict[str, Any], contact: Any, position: Any) -> Trace:
+        return Trace(*(np.array(cols[c], dtype=float) for c in TRACE_COLUMNS),
+                     np.array(contact, dtype=bool) if self.ic >= 0 else None,
+                     np.array(position, dtype=float) if self.is_ >= 0 else None)
+
+    def parse_fast(self, lines: list[str]) -> Trace | None:
+        """The rows of `lines` by numpy's parser; None if it cannot take them all (the
+        cell-by-cell reader then reads them, and finds what is wrong, if anything)."""
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # "input contained no data": blank lines only
+            try:
+                a = np.loadtxt(lines, delimiter=",", comments=None, dtype=float, ndmin=2)
+            except ValueError:
+                return None
+        if a.shape[0] and a.shape[1] != self.width:
+            return None
+        if not a.shape[0]:
+            return None if any(s.strip() for s in lines) else self._trace(
+                {c: [] for c in TRACE_COLUMNS}, [], [])
+        contact = position = None
+        if self.ic >= 0:
+            v = a[:, self.ic]
+            if not np.all((v == 0.0) | (v == 1.0)):
+                return None
+            contact = v == 1.0
+        if self.is_ >= 0:
+            position = a[:, self.is_]
+        return self._trace({c: a[:, i] for c, i in self.idx}, contact, position)
+
+    def parse_slow(self, path: Path, body: Iterator[tuple[int, list[str]]],
+                   chunk_rows: int) -> Iterator[Trace]:
+        """Chunks of (line number, cells) read cell by cell, every bad cell named."""
+        while True:
+            cols: dict[str, list[float]] = {c: [] for c in TRACE_COLUMNS}
+            contact: list[bool] = []
+            position: list[float] = []
+            for line, r in itertools.islice(body, chunk_rows):
+                for c, i in self.idx:
+                    cols[c].append(_number(r[i], path, line, c))
+                if self.is_ >= 0:
+                    position.append(_number(r[self.is_], path, line, "s"))
+                if self.ic >= 0:
+                    contact.append(_contact(r[self.ic], path, line))
+            if not cols["t"]:
+                return
+            yield self._trace(cols, contact, position)
+
+
+def _contact(cell: str, path: Path, line: int) -> bool:
+    """An in_contact cell: a number equal to 0 or 1 ("1", "1.0", " 0 ")."""
+    try:
+        v = float(cell)
+    except ValueError:
+        v = math.nan
+    if v not in (0.0, 1.0):
+        raise InputError(f"in_contact must be 0 or 1, got {cell.strip()!r}", path=path,
+                         line=line, field="in_contact")
+    return v == 1.0
 
 
 def read_labels(path: str | Path) -> list[Label]:
@@ -230,25 +334,29 @@ class MonitorCsv:
 
     def __init__(self, path: str | Path) -> None:
         self._f = _atomic_text(path)
-        self._w = csv.writer(self._f)
-        self._w.writerow(("t", *OUTPUT_FIELDS))
-        self._cond = {int(c): c.name for c in Condition}
-        self._reason = {int(r): r.label for r in Reason}
+        csv.writer(self._f).writerow(("t", *OUTPUT_FIELDS))
+        self._words = {"condition": {int(c): c.name for c in Condition},
+                       "reason": {int(r): r.label for r in Reason}}
+        # One row's format: %r is repr (the float's shortest exact text), the rest words.
+        # The same text the csv module writes for these cells (none needs quoting), made
+        # in one formatting call per chunk: a csv writer costs ~4 us per row more.
+        specs = ["%r"] + ["%s" if n in self._words or n in ("updated", "abort") else "%r"
+                          for n in OUTPUT_FIELDS]
+        self._row = ",".join(specs) + "\r\n"
 
     def write(self, t: Sequence[float], run: MonitorRun) -> None:
         """Append the rows of one chunk (t in s, the monitor's outputs for it)."""
-        columns: list[list[str]] = [list(map(repr, np.asarray(t, dtype=float).tolist()))]
+        columns: list[list[Any]] = [np.asarray(t, dtype=float).tolist()]
         for name in OUTPUT_FIELDS:
             a = getattr(run, name)
-            if name == "condition":
-                columns.append(list(map(self._cond.__getitem__, a.tolist())))
-            elif name == "reason":
-                columns.append(list(map(self._reason.__getitem__, a.tolist())))
+            if name in self._words:
+                columns.append(list(map(self._words[name].__getitem__, a.tolist())))
             elif a.dtype == bool:
-                columns.append(["1" if x else "0" for x in a.tolist()])
+                columns.append(a.astype(np.uint8).tolist())
             else:
-                columns.append(list(map(repr, a.tolist())))
-        self._w.writerows(zip(*columns, strict=True))
+                columns.append(a.tolist())
+        cells = tuple(itertools.chain.from_iterable(zip(*columns, strict=True)))
+        self._f.write((self._row * len(columns[0])) % cells)
 
     def commit(self) -> None:
         """Close the file and rename it into place."""

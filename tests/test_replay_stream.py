@@ -184,6 +184,9 @@ def test_bench_replay_small(capsys):
     fig = json.loads(capsys.readouterr().out)
     assert fig["rows"] == 3000 and fig["samples_per_s"] > 0 and fig["peak_rss_mb"] > 0
     assert fig["events"] == 0  # 30 s of trace: the first bunching is at 58 s
+    stages = fig["stage_us_per_sample"]
+    assert set(stages) == {"read", "monitor", "write", "repr"}
+    assert all(v > 0 for v in stages.values())
 
 
 def test_bench_trace_has_the_bunchings_it_promises(tmp_path):
