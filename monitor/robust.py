@@ -72,7 +72,8 @@ class RobustTaskMonitor(TaskMonitor):
     """The robust detector (see the module docstring); ``step`` takes the blade position.
 
     Args:
-        params: the tuning; see :class:`MonitorParams` (the robust fields).
+        params: the tuning; see :class:`MonitorParams` (the robust fields). The default,
+            ``MonitorParams()``, names this detector.
     """
 
     __slots__ = (
@@ -80,9 +81,6 @@ class RobustTaskMonitor(TaskMonitor):
         "_front", "_pending", "_count", "_s_last", "_rejoin", "_flagged", "_bound",
         "_run_in_end",
     )
-
-    def __init__(self, params: MonitorParams | None = None) -> None:
-        super().__init__(params if params is not None else MonitorParams(estimator="robust"))
 
     def reinitialize(self) -> None:
         """Full restart: prior estimate and covariance, empty window, no front, no abort."""
@@ -133,8 +131,7 @@ class RobustTaskMonitor(TaskMonitor):
 
     def prediction_sigma(self, f_n: float) -> float:
         """Standard deviation of the prediction F̂_t at normal force f_n (N)."""
-        h = abs(f_n)
-        hph = h * (self._p11 * h + self._p12) + (self._p12 * h + self._p22)
+        hph = _hph(abs(f_n), self._p11, self._p12, self._p22)
         return math.sqrt(hph + self._noise_var + self._rp.model_sigma ** 2)
 
     def copy(self) -> RobustTaskMonitor:
@@ -316,7 +313,7 @@ class RobustTaskMonitor(TaskMonitor):
         p = self._rp
         rm, rc, r11, r12, r22 = self._ref
         fa = abs(f_n)
-        hph = fa * (r11 * fa + r12) + (r12 * fa + r22)
+        hph = _hph(fa, r11, r12, r22)
         # drift_margin stands for the model's error here (the seam's drift is what it bounds)
         return f_t - (rm * fa + rc) > p.drift_margin + allowance + p.sigma_k * math.sqrt(
             hph + self._noise_var)
@@ -359,13 +356,25 @@ class RobustTaskMonitor(TaskMonitor):
             a = min(1.0, ds / p.mu_reversion_length)
             new = _revert(new, fa, a, p.mu0)
             ref = _revert(ref, fa, a, p.mu0)
-        if not (new[0] >= 0.0 and new[1] >= 0.0):
+        if not _physical(new):
             return self._out(Condition.NORMAL, f_hat, r, slope, False,
                              Reason.NEGATIVE_ESTIMATE)
         self._m, self._c, self._p11, self._p12, self._p22 = new
-        if ref[0] >= 0.0 and ref[1] >= 0.0:
+        if _physical(ref):
             self._ref = ref
         return self._out(Condition.NORMAL, f_hat, r, slope, True, Reason.UPDATED)
+
+
+def _hph(h: float, p11: float, p12: float, p22: float) -> float:
+    """h P h^T for the regressor [h, 1] and P = [[p11, p12], [p12, p22]]: the variance of
+    a prediction mu h + F_c from the estimate's covariance (N^2 at h = |F_n| in N)."""
+    return h * (p11 * h + p12) + (p12 * h + p22)
+
+
+def _physical(state: tuple[float, ...]) -> bool:
+    """Whether an estimate (mu, F_c, ...) is physical: mu >= 0 and F_c >= 0 (False for
+    NaN)."""
+    return state[0] >= 0.0 and state[1] >= 0.0
 
 
 def _revert(state: tuple[float, float, float, float, float], fa: float, a: float,

@@ -1,0 +1,352 @@
+"""The robust detector's rules at their exact edges, and its learning against numpy.
+
+Written against the mutants of monitor/robust.py that the behaviour tests
+(tests/test_monitor_robust.py) let survive: each test here names the rule it pins. The
+boundaries are hit exactly (dyadic numbers, sigma_k = 0 so a bound is exactly zero), and
+every learned sample is compared with a Kalman filter written with numpy matrices from the
+monitor's public state (estimate, covariance, noise estimate) before the sample.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from mlicut.monitor import Condition, MonitorParams, Reason
+from mlicut.monitor.robust import RobustTaskMonitor, _physical, make_monitor
+from mlicut.monitor.task_monitor import POSITION_LIMIT
+
+
+def robust(**kw) -> RobustTaskMonitor:
+    return RobustTaskMonitor(MonitorParams(**kw))
+
+
+# Exact arithmetic: mu0 0.5 and F_n 2 N make the prior's prediction 5 N exactly; with
+# sigma_k = 0 and no breakaway allowance every bound is exactly 0 N.
+EXACT = {"mu0": 0.5, "fc0": 4.0, "sigma_k": 0.0, "breakaway_allowance": 0.0, "run_in": 0.0,
+         "persistence": 1}
+
+
+def kalman(x, p, h: float, y: float, q_mu: float, q_fc: float, r: float):
+    """One predict + update of the random-walk Kalman filter, with numpy matrices."""
+    x = np.asarray(x, dtype=float)
+    pm = np.asarray(p, dtype=float) + np.diag([q_mu, q_fc])
+    hv = np.array([h, 1.0])
+    k = pm @ hv / (hv @ pm @ hv + r)
+    a = np.eye(2) - np.outer(k, hv)
+    return x + k * (y - hv @ x), a @ pm @ a.T + r * np.outer(k, k)
+
+
+def test_default_parameters_name_the_robust_detector() -> None:
+    mon = RobustTaskMonitor()
+    assert mon.params == MonitorParams() and mon.params.estimator == "robust"
+    assert type(make_monitor()) is RobustTaskMonitor
+    tuned = MonitorParams(sigma_k=2.0)
+    assert make_monitor(tuned).params is tuned
+
+
+def test_a_fresh_monitor_starts_from_its_prior() -> None:
+    p = MonitorParams()
+    mon = RobustTaskMonitor(p)
+    assert mon.noise_sigma == p.noise0
+    assert math.isnan(mon.bound)
+    assert mon.estimate == (p.mu0, p.fc0) == mon.reference
+    assert mon.covariance == ((p.p0_mu, 0.0), (0.0, p.p0_fc))
+
+
+def test_the_prediction_sigma_is_the_estimate_noise_and_model_error_added() -> None:
+    mon = robust()
+    for k in range(300):  # learn a little so the covariance has off-diagonal terms
+        fn = 3.0 + math.sin(0.05 * k)
+        mon.step(0.01 * (k + 1), 0.5 * fn + 4.0 + 0.1 * math.sin(1.7 * k), fn, 0.004, True,
+                 0.00004 * k)
+    p = np.array(mon.covariance)
+    assert p[0, 1] != 0.0
+    for fn in (-2.5, 0.0, 3.0):
+        h = np.array([abs(fn), 1.0])
+        want = math.sqrt(h @ p @ h + mon.noise_sigma ** 2 + mon.params.model_sigma ** 2)
+        assert mon.prediction_sigma(fn) == pytest.approx(want, rel=1e-12)
+
+
+def test_a_first_sample_cut_at_once_is_one_kalman_update_of_the_prior() -> None:
+    """No run-in and no breakaway: the very first sample is learned, with no process noise
+    (no fresh tape cut yet: ds = 0) and R = noise0^2 + model_sigma^2."""
+    p = MonitorParams(run_in=0.0, breakaway_allowance=0.0)
+    mon = RobustTaskMonitor(p)
+    out = mon.step(0.01, 6.0, 2.0, 0.004, True, 0.0)
+    assert out.reason == Reason.UPDATED and out.updated is True
+    x, cov = kalman((p.mu0, p.fc0), np.diag([p.p0_mu, p.p0_fc]), 2.0, 6.0, 0.0, 0.0,
+                    p.noise0 ** 2 + p.model_sigma ** 2)
+    np.testing.assert_allclose(mon.estimate, x, rtol=1e-12)
+    np.testing.assert_allclose(mon.covariance, cov, rtol=1e-12)
+    assert mon.reference == pytest.approx(tuple(x), rel=1e-12)  # same prior, same sample
+
+
+def test_every_learned_sample_is_the_kalman_update_that_the_readme_states() -> None:
+    """Observable (|slope| >= threshold): process noise drift x fresh tape on both, no
+    reversion. Not observable: none on mu, which returns towards mu0 over
+    mu_reversion_length of fresh tape, F_c keeping the prediction at this |F_n|."""
+    p = MonitorParams(window=30, run_in=0.0)
+    mon = RobustTaskMonitor(p)
+    rng = np.random.default_rng(4)
+    s_prev = math.nan
+    seen = {True: 0, False: 0}
+    for k in range(1500):
+        t = 0.01 * (k + 1)
+        fn = 3.0 + (1.5 * math.sin(2 * math.pi * 0.3 * t) if k > 700 else 0.02 * math.sin(t))
+        ft = 0.3 * fn + 5.0 + rng.normal(0, 0.05)
+        s = 0.004 * t
+        x0, p0 = mon.estimate, mon.covariance
+        out = mon.step(t, ft, fn, 0.004, True, s)
+        ds = 0.0 if math.isnan(s_prev) else max(s - s_prev, 0.0)
+        s_prev = s
+        if out.reason != Reason.UPDATED:
+            continue
+        obs = abs(out.slope) >= p.observability_threshold  # False for NaN (filling)
+        x, cov = kalman(x0, p0, abs(fn), ft, p.drift_mu * ds if obs else 0.0,
+                        p.drift_fc * ds, mon.noise_sigma ** 2 + p.model_sigma ** 2)
+        if not obs:
+            dm = min(1.0, ds / p.mu_reversion_length) * (p.mu0 - x[0])
+            x = np.array([x[0] + dm, x[1] - abs(fn) * dm])
+        np.testing.assert_allclose(mon.estimate, x, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(mon.covariance, cov, rtol=1e-9, atol=1e-15)
+        seen[obs] += 1
+    assert seen[True] > 100 and seen[False] > 100
+
+
+def test_the_observability_test_passes_at_exactly_its_threshold() -> None:
+    """Samples 0.25 s apart with F_n rising 0.125 N each: the window's slope is exactly
+    0.5 N/s; with the threshold at exactly 0.5 N/s mu gets its process noise (no
+    reversion), as with a threshold just below."""
+    outs = {}
+    for thr in (0.5, math.nextafter(0.5, 0.0)):
+        mon = robust(window=3, observability_threshold=thr, run_in=0.0,
+                     breakaway_allowance=0.0)
+        for k in range(6):
+            out = mon.step(0.25 * (k + 1), 5.5 + 0.0625 * k, 2.0 + 0.125 * k, 0.004, True,
+                           0.001 * k)
+        assert out.slope == 0.5 and out.reason == Reason.UPDATED
+        outs[thr] = (mon.estimate, mon.covariance)
+    assert outs[0.5] == outs[math.nextafter(0.5, 0.0)]
+
+
+def test_mu_returns_to_its_prior_at_most_all_the_way() -> None:
+    """A stretch of fresh tape longer than mu_reversion_length returns mu exactly to mu0,
+    not beyond (the fraction is capped at 1)."""
+    p = MonitorParams(run_in=0.0, breakaway_allowance=0.0, mu_reversion_length=1e-4)
+    mon = RobustTaskMonitor(p)
+    mon.step(0.01, 5.3, 2.0, 0.004, True, 0.0)
+    mon.step(0.02, 5.6, 2.0, 0.004, True, 0.001)  # 1 mm of fresh tape: 10 lengths
+    assert mon.estimate[0] == pytest.approx(p.mu0, abs=1e-15)
+
+
+@pytest.mark.parametrize("fn", [2.0, -2.0])
+def test_a_residual_exactly_at_its_bound_is_not_an_anomaly(fn: float) -> None:
+    """Table I's comparisons are strict: at the front (bound 0: r = 0 is neither BUNCHING
+    nor SLIDING/TEARING), in the run-in and at rest (bound = the full allowance, 0)."""
+    mon = robust(**EXACT)
+    out = mon.step(0.01, 5.0, fn, 0.004, True, 0.0)  # at the front
+    assert out.residual == 0.0 and out.condition == Condition.NORMAL
+    assert out.reason == Reason.UPDATED and mon.estimate == (0.5, 4.0)
+    out = mon.step(0.02, 5.0, fn, 0.0, True, 0.0)  # at rest
+    assert out.reason == Reason.NOT_MOVING and out.condition == Condition.NORMAL
+    mon = robust(**{**EXACT, "run_in": 0.001})
+    out = mon.step(0.01, 5.0, fn, 0.004, True, 0.0)  # run-in
+    assert out.reason == Reason.RUN_IN and out.condition == Condition.NORMAL
+    mon = robust(**EXACT)
+    out = mon.step(0.01, math.nextafter(5.0, 9.0), fn, 0.004, True, 0.0)
+    assert out.condition == Condition.BUNCHING  # one ulp above: anomalous
+
+
+def test_the_pile_up_test_is_strict_and_scales_sigma_k_by_the_reference_sigma() -> None:
+    mon = robust(**{**EXACT, "sigma_k": 0.0, "drift_margin": 0.5})
+    assert not mon._above_reference(5.5, 2.0, 0.0)  # 5.5 - 5.0 = 0.5: at the margin
+    assert mon._above_reference(math.nextafter(5.5, 9.0), 2.0, 0.0)
+    mon = robust(sigma_k=2.0, drift_margin=0.5, mu0=0.5, fc0=4.0)
+    rm, rc, r11, r12, r22 = mon._ref
+    fa = 2.0
+    sd = math.sqrt(fa * (r11 * fa + r12) + (r12 * fa + r22) + mon.noise_sigma ** 2)
+    edge = rm * fa + rc + 0.5 + 0.25 + 2.0 * sd
+    assert mon._above_reference(edge + 1e-9, fa, 0.25)
+    assert not mon._above_reference(edge - 1e-9, fa, 0.25)
+
+
+def test_exact_thresholds_of_motion_contact_run_in_and_rest() -> None:
+    p = MonitorParams(run_in=0.25)
+    mon = RobustTaskMonitor(p)
+    mon.step(0.01, 5.5, 3.0, 0.004, True, 0.0)
+    mon.step(0.02, 5.5, 3.0, p.slow_motion_threshold, True, 1e-4)  # exactly the threshold
+    assert mon.front == 1e-4  # moving: the front advanced
+    out = mon.step(0.03, 5.5, 3.0, 0.004, True, 0.25)  # the run-in's end, exactly
+    assert out.reason != Reason.RUN_IN
+    out = RobustTaskMonitor(p).step(0.01, 5.5, p.contact_threshold, 0.004)
+    assert out.reason != Reason.NO_CONTACT  # |F_n| exactly at the contact threshold
+    # A stop exactly rest_time long makes the next motion a restart (breakaway expected).
+    mon = robust(run_in=0.0, rest_time=0.25)
+    mon.step(0.25, 5.5, 3.0, 0.004, True, 0.0)
+    for k in range(1, 25):
+        mon.step(0.25 + 0.01 * k, 5.5, 3.0, 0.004, True, 0.0001 * k)
+    mon.step(0.5, 5.5, 3.0, 0.0, True, 0.003)  # at rest from t = 0.5
+    assert mon.step(0.75, 5.5, 3.0, 0.004, True, 0.003).reason == Reason.SETTLING
+
+
+def test_the_front_edges_a_backoff_and_the_rejoin_point_exactly() -> None:
+    mon = robust(run_in=0.0)
+    for k, s in enumerate((0.0, 3e-4, 0.0)):  # a retreat of exactly _BACKOFF: chatter
+        out = mon.step(0.01 * (k + 1), 5.5, 3.0, 0.004, True, s)
+    assert out.reason != Reason.BEHIND_FRONT
+    mon = robust(run_in=0.0)
+    for k, s in enumerate((0.0, 0.5, 0.25)):
+        out = mon.step(0.01 * (k + 1), 5.5, 3.0, 0.004, True, s)
+    assert out.reason == Reason.BEHIND_FRONT
+    rejoin = 0.5 + mon.params.front_tolerance
+    assert mon.step(0.04, 5.5, 3.0, 0.004, True, math.nextafter(rejoin, 0.0)).reason == \
+        Reason.BEHIND_FRONT
+    assert mon.step(0.05, 5.5, 3.0, 0.004, True, rejoin).reason != Reason.BEHIND_FRONT
+
+
+def test_the_position_limits_are_inclusive_and_a_fault_reports_the_prediction() -> None:
+    for s in (POSITION_LIMIT, -POSITION_LIMIT):
+        assert robust().step(0.01, 5.5, 3.0, 0.004, True, s).condition != Condition.FAULT
+    mon = robust()
+    m, c = mon.estimate
+    out = mon.step(0.01, 5.5, -3.0, 0.004, True, math.nextafter(POSITION_LIMIT, math.inf))
+    assert out.condition == Condition.FAULT and out.abort
+    assert out.f_t_hat == m * 3.0 + c and out.residual == 5.5 - (m * 3.0 + c)
+
+
+def test_a_fault_restarts_the_count_of_a_pending_condition() -> None:
+    mon = robust(run_in=0.0, breakaway_allowance=0.0, persistence=4)
+    k = 0
+    for k in range(1, 200):  # a normal cut
+        mon.step(0.01 * k, 0.56 * 3.0 + 4.0, 3.0, 0.004, True, 0.00004 * k)
+    def bunch(j: int):
+        return mon.step(0.01 * j, 30.0, 3.0, 0.004, True, 0.00004 * j)
+    assert [bunch(k + i).condition for i in (1, 2, 3)] == [Condition.NORMAL] * 3
+    assert mon.step(0.01 * (k + 4), math.nan, 3.0, 0.004, True, 0.0).condition == \
+        Condition.FAULT
+    conds = [bunch(k + 4 + i).condition for i in (1, 2, 3, 4)]
+    assert conds == [Condition.NORMAL] * 3 + [Condition.BUNCHING]
+
+
+def test_the_bound_reported_at_rest_and_in_the_run_in_is_the_one_judged() -> None:
+    p = MonitorParams()
+    mon = RobustTaskMonitor(p)
+    want = p.sigma_k * mon.prediction_sigma(3.0) + p.breakaway_allowance
+    assert mon.step(0.01, 5.5, 3.0, 0.004, True, 0.0).reason == Reason.RUN_IN
+    assert mon.bound == want
+    mon = robust(run_in=0.0)
+    mon.step(0.01, 5.5, 3.0, 0.004, True, 0.0)
+    want = p.sigma_k * mon.prediction_sigma(3.0) + p.breakaway_allowance
+    assert mon.step(0.02, 5.5, 3.0, 0.0, True, 0.0).reason == Reason.NOT_MOVING
+    assert mon.bound == want
+
+
+def test_retuned_at_run_time_the_next_sample_uses_the_new_parameters() -> None:
+    mon = robust()
+    mon.step(0.01, 5.5, 3.0, 0.004, True, 0.0)
+    mon.set_params(MonitorParams(sigma_k=1.0))
+    mon.step(0.02, 5.5, 3.0, 0.004, True, 0.00004)
+    assert mon.bound == 1.0 * mon.prediction_sigma(3.0) + mon.params.breakaway_allowance
+
+
+def test_a_copy_keeps_its_own_sensor_health() -> None:
+    a = robust()
+    a.step_sensor(0.01, 0.01, 1, 5.5, 3.0, 0.1, 0.004, True)
+    b = a.copy()
+    for k in range(2, 40):
+        t = 0.01 * k
+        assert a.step_sensor(t, t, k, 5.5, 3.0, 0.1 * k, 0.004, True) == \
+            b.step_sensor(t, t, k, 5.5, 3.0, 0.1 * k, 0.004, True)
+
+
+def test_when_a_flagged_anomaly_ends_the_sample_is_judged_on_the_reference() -> None:
+    """The first normal sample after a flagged anomaly is predicted from the reference
+    (re-anchored before it is judged); with persistence 1 the tally has run out on it, so
+    the next sample is learned."""
+    mon = robust(run_in=0.0, persistence=1)
+    rng = np.random.default_rng(2)
+    k = 0
+    for k in range(1, 1500):  # a long normal cut: tracker and reference drift apart
+        fn = 3.0 + 0.5 * math.sin(0.01 * k)
+        mon.step(0.01 * k, 0.4 * fn + 4.5 + rng.normal(0, 0.1), fn, 0.004, True, 4e-5 * k)
+    assert mon.estimate != mon.reference
+    for j in range(k + 1, k + 5):  # a bunching, flagged
+        out = mon.step(0.01 * j, 15.0, 3.0, 0.004, True, 4e-5 * j)
+    assert out.condition == Condition.BUNCHING
+    rm, rc = mon.reference
+    fn = 3.0
+    out = mon.step(0.01 * (j + 1), 0.4 * fn + 4.5, fn, 0.004, True, 4e-5 * (j + 1))
+    assert out.f_t_hat == rm * abs(fn) + rc  # re-anchored before it was judged
+    assert out.condition == Condition.NORMAL and mon.estimate == (rm, rc)
+    out = mon.step(0.01 * (j + 2), 0.4 * fn + 4.5, fn, 0.004, True, 4e-5 * (j + 2))
+    assert out.condition == Condition.NORMAL and out.reason == Reason.UPDATED
+
+
+def test_after_contact_is_lost_and_regained_the_first_sample_is_learned() -> None:
+    mon = robust(run_in=0.0)
+    k = 0
+    for k in range(1, 300):
+        mon.step(0.01 * k, 5.68, 3.0, 0.004, True, 4e-5 * k)
+    assert mon.step(0.01 * (k + 1), 0.0, 0.0, 0.004, False, 4e-5 * (k + 1)).reason == \
+        Reason.NO_CONTACT
+    out = mon.step(0.01 * (k + 2), 5.68, 3.0, 0.004, True, 4e-5 * (k + 2))
+    assert out.reason == Reason.UPDATED
+
+
+def _two_learned(dt: float, e_jump: float, **kw):
+    """Two consecutive learned samples dt apart whose F_t - mu |F_n| differ by e_jump (and
+    whose F_n differ, so the sign in F_t - mu |F_n| matters); returns the monitor, the
+    noise variance before the second sample, and the second sample's e minus the first's."""
+    mon = robust(run_in=0.0, breakaway_allowance=0.0, **kw)
+    m = mon.estimate[0]
+    e1 = 5.0
+    out = mon.step(1.0, e1 + m * 2.0, 2.0, 0.004, True, 0.0)
+    assert out.reason == Reason.UPDATED
+    var = mon.noise_sigma ** 2
+    m = mon.estimate[0]
+    out = mon.step(1.0 + dt, e1 + e_jump + m * 2.5, 2.5, 0.004, True, 0.004 * dt)
+    assert out.reason == Reason.UPDATED
+    return mon, var, e_jump
+
+
+def test_the_noise_estimate_learns_half_the_squared_difference_at_rate_dt_over_tau(
+        ) -> None:
+    mon, var, de = _two_learned(0.01, 0.1, noise_tau=0.5)
+    a = 0.01 / 0.5
+    assert mon.noise_sigma ** 2 == pytest.approx(var + a * (0.5 * de ** 2 - var), rel=1e-9)
+
+
+def test_a_jump_in_the_residual_is_clipped_before_it_enters_the_noise_estimate() -> None:
+    mon, var, de = _two_learned(0.01, 0.9)
+    assert 0.5 * de ** 2 > 25.0 * var  # clipped at 25 times the variance
+    assert mon.noise_sigma ** 2 == pytest.approx(var + 0.01 * (25.0 * var - var), rel=1e-9)
+
+
+def test_after_a_gap_longer_than_tau_the_noise_estimate_takes_the_new_difference() -> None:
+    mon, var, de = _two_learned(2.0, 0.3)
+    assert mon.noise_sigma ** 2 == pytest.approx(min(0.5 * de ** 2, 25 * var), rel=1e-9)
+
+
+def test_an_update_making_mu_negative_is_rejected_and_reported_on_the_sample() -> None:
+    mon = robust(run_in=0.0, breakaway_allowance=0.0)
+    out = mon.step(0.01, 1.0, 10.0, 0.004, True, 0.0)  # F_t far below mu0 |F_n| + F_c
+    assert out.reason == Reason.NEGATIVE_ESTIMATE and out.updated is False
+    assert mon.estimate == (0.56, 4.0)
+    assert out.f_t_hat == 0.56 * 10.0 + 4.0 and out.residual == 1.0 - out.f_t_hat
+    assert math.isnan(out.slope) and out.condition == Condition.NORMAL
+
+
+def test_a_small_cutting_force_is_physical() -> None:
+    mon = robust(run_in=0.0, breakaway_allowance=0.0, fc0=0.5)
+    out = mon.step(0.01, 0.56 * 2.0 + 0.5, 2.0, 0.004, True, 0.0)
+    assert out.reason == Reason.UPDATED and mon.estimate == (0.56, 0.5)
+
+
+@pytest.mark.parametrize(("state", "ok"), [
+    ((0.0, 0.0), True), ((-0.0, 0.0), True), ((0.3, 0.5), True),
+    ((-1e-300, 1.0), False), ((1.0, -1e-300), False),
+    ((math.nan, 1.0), False), ((1.0, math.nan), False)])
+def test_an_estimate_is_physical_when_both_are_non_negative(state, ok: bool) -> None:
+    assert _physical((*state, 0.1, 0.0, 0.1)) is ok
