@@ -3,8 +3,9 @@
 Trace CSV (header row required, columns in any order, extra columns ignored):
 ``t`` (s), ``f_t`` (N, along the cut, positive opposing motion), ``f_n`` (N, positive in
 compression), ``speed`` (m/s along the cut; negative while backing off), optional
-``in_contact`` (0/1) and ``s`` (m, the blade's position along the seam; the robust detector
-uses it for the cut front, and integrates the speed without it). Cells "nan"/"inf" are
+``in_contact`` (0 or 1, as any number equal to them: "1", "1.0") and ``s`` (m, the blade's
+position along the seam; the robust detector uses it for the cut front, and integrates the
+speed without it). Cells "nan"/"inf" are
 accepted: the monitor reports such samples as FAULT. Labels CSV: ``kind,start,end`` with
 kind in bunching|tearing|sliding, times in s, end >= start.
 
