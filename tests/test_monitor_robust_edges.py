@@ -272,9 +272,10 @@ def test_when_a_flagged_anomaly_ends_the_sample_is_judged_on_the_reference() -> 
         fn = 3.0 + 0.5 * math.sin(0.01 * k)
         mon.step(0.01 * k, 0.4 * fn + 4.5 + rng.normal(0, 0.1), fn, 0.004, True, 4e-5 * k)
     assert mon.estimate != mon.reference
-    for j in range(k + 1, k + 5):  # a bunching, flagged
-        out = mon.step(0.01 * j, 15.0, 3.0, 0.004, True, 4e-5 * j)
+    j = k + 1  # one bunching sample, flagged (persistence 1)
+    out = mon.step(0.01 * j, 15.0, 3.0, 0.004, True, 4e-5 * j)
     assert out.condition == Condition.BUNCHING
+    assert mon.estimate != mon.reference  # not re-anchored while the anomaly lasts
     rm, rc = mon.reference
     fn = 3.0
     out = mon.step(0.01 * (j + 1), 0.4 * fn + 4.5, fn, 0.004, True, 4e-5 * (j + 1))
@@ -350,3 +351,29 @@ def test_a_small_cutting_force_is_physical() -> None:
     ((math.nan, 1.0), False), ((1.0, math.nan), False)])
 def test_an_estimate_is_physical_when_both_are_non_negative(state, ok: bool) -> None:
     assert _physical((*state, 0.1, 0.0, 0.1)) is ok
+
+
+def test_without_positions_the_front_is_the_speed_integrated_from_zero() -> None:
+    """No s given: the robot's odometry, 0 at the first sample, the speed integrated over
+    each sample's dt; a steady cut is then judged and learned at its front."""
+    mon = robust()
+    outs = [mon.step(2.0 + 0.01 * k, 5.68, 3.0, 0.004, True) for k in range(400)]
+    assert mon.front == pytest.approx(0.004 * 0.01 * 399, rel=1e-9)
+    assert outs[-1].reason == Reason.UPDATED
+    assert not any(o.reason == Reason.BEHIND_FRONT for o in outs)
+
+
+def test_the_breakaway_settles_while_its_allowance_exceeds_a_tenth_of_sigma() -> None:
+    """A restart from rest with an allowance of half the prediction's sigma: the sample is
+    settling (not learned); the allowance decays with breakaway_tau."""
+    mon = robust(run_in=0.0, breakaway_allowance=0.0)
+    k = 0
+    for k in range(1, 200):
+        mon.step(0.01 * k, 5.68, 3.0, 0.004, True, 4e-5 * k)
+    s = 4e-5 * k
+    for j in range(k + 1, k + 40):  # 0.4 s at rest: the next motion is a restart
+        mon.step(0.01 * j, 5.68, 3.0, 0.0, True, s)
+    half = 0.5 * mon.prediction_sigma(3.0)
+    mon.set_params(mon.params.replace(breakaway_allowance=half))
+    out = mon.step(0.01 * (j + 1), 5.68, 3.0, 0.004, True, s + 4e-5)
+    assert out.reason == Reason.SETTLING and out.updated is False
