@@ -57,7 +57,8 @@ ramp over `ramp` seconds if gradual) and active on [onset, onset + duration):
   default 1).
 
 Ground truth (`anomaly_truth`): [scored kind (the monitor's Condition code), mechanism code per
-MECHANISM_CODES], from the first active anomaly in schedule order.
+MECHANISM_CODES], from the first active anomaly in schedule order, except that an active hard
+obstruction outranks an active bunching or sinking (all three score as BUNCHING).
 
 Cut progress is the cut front: the furthest point cut. A stretch slid over during slipping or
 tearing is not cut, but once cutting resumes beyond it the front jumps to the blade.
@@ -318,7 +319,10 @@ class ContactLaw:
             if not t_on <= t < t_on + dur:
                 continue
             e = min(1.0, (t - t_on) / ramp) if gradual else 1.0
-            if truth_i < 0:
+            if truth_i < 0 or (kind == "hard_obstruction"
+                               and self._anom[truth_i][0] in ("bunching", "sinking")):
+                # A wire met during a pile-up is the truth's mechanism (the same scored
+                # kind): else it vanishes from the campaign's count of hard obstructions.
                 truth_i = i
             if kind == "bunching":
                 bunch += e * mag

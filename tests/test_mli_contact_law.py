@@ -89,3 +89,30 @@ def test_the_law_and_its_config_import_no_drake():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_a_wire_met_during_a_pile_up_is_the_truth_while_it_lasts():
+    """A gradual pile-up from 50 mm and a wire at 55 mm met while it is still active (campaign
+    seed 5, trial 11: the truth showed the pile-up only, and the wire vanished from the count
+    of hard obstructions). While both are active the truth's mechanism is the wire's, the
+    scored kind BUNCHING either way; before and after, the pile-up's."""
+    pile = AnomalySpec("bunching", at=0.05, duration=10.0, magnitude=2.0, onset="gradual",
+                       ramp=8.0)
+    wire = AnomalySpec("hard_obstruction", at=0.055, duration=0.5)
+    law = ContactLaw(seam=SEAM, anomalies=[pile, wire], seed=1)
+    internal = law.initial_state()
+    seen = []
+    for k in range(4000):  # the blade pressed in, moving at 5 mm/s from s = 45 mm
+        t = (k + 1) * 1e-3
+        s = 0.045 + 0.005 * t
+        law.step(t, _pose(s, 0.0, -1e-3), [0, 0, 0, 0.005, 0, 0], internal)
+        seen.append((round(t, 3), law.truth(internal[4])))
+    bunch = float(Condition.BUNCHING)
+    hard = float(MECHANISM_CODES["hard_obstruction"])
+    pile_code = float(MECHANISM_CODES["bunching"])
+    by_t = dict(seen)
+    assert by_t[0.9] == [0.0, 0.0]  # s = 49.5 mm: nothing yet
+    assert by_t[1.5] == [bunch, pile_code]  # s = 52.5 mm: the pile-up, the wire not yet
+    wire_on = [t for t, v in seen if v == [bunch, hard]]
+    assert wire_on and max(wire_on) - min(wire_on) == pytest.approx(0.5, abs=2e-3)
+    assert by_t[round(max(wire_on) + 0.01, 3)] == [bunch, pile_code]
