@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from mlicut.monitor import MonitorParams
+from mlicut.monitor import Condition, MonitorParams
 from mlicut.monitor.errors import InputError
 from mlicut.monitor.io import (
     MonitorCsv,
@@ -116,3 +116,90 @@ def test_write_monitor_csv_keeps_nothing_when_it_fails(tmp_path):
     with pytest.raises(ValueError):
         write_monitor_csv(tmp_path / "monitor.csv", [0.01], run)  # t shorter than the run
     assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize(("text", "line", "message"), [
+    ("t,f_t,f_n,speed\n", 2, "no samples after the header"),
+    ("t,f_t,f_n,speed\n   \n", 2, "no samples after the header"),  # whitespace only
+    ("t,f_t,speed\n0,1,2\n", 1, "missing column (header has: t, f_t, speed)"),
+])
+def test_a_trace_without_samples_or_columns_is_named(tmp_path, text, line, message):
+    path = tmp_path / "t.csv"
+    path.write_text(text)
+    with pytest.raises(InputError) as e:
+        read_trace(path)
+    assert (e.value.path, e.value.line) == (path, line)
+    assert str(e.value).endswith(message)
+
+
+@pytest.mark.parametrize("data", [b"t,f_t,f_n,speed\n0,1,2,3\n\xff,1,2,3\n"])
+def test_an_unreadable_trace_is_named(tmp_path, data):
+    path = tmp_path / "t.csv"
+    path.write_bytes(data)
+    with pytest.raises(InputError, match="not a readable CSV file") as e:
+        read_trace(path)
+    assert e.value.path == path
+
+
+def test_a_missing_trace_and_a_bad_chunk_size_are_named(tmp_path):
+    with pytest.raises(InputError, match="cannot read file") as e:
+        read_trace(tmp_path / "none.csv")
+    assert e.value.path == tmp_path / "none.csv"
+    with pytest.raises(ValueError, match=r"^chunk_rows must be >= 1$"):
+        next(iter_trace(tmp_path / "none.csv", 0))
+
+
+@pytest.mark.parametrize("first", ["s", "in_contact"])
+def test_the_optional_columns_are_read_in_the_first_place_too(tmp_path, first):
+    """The cell-by-cell reader (a text column makes numpy refuse the chunk), with s or
+    in_contact as the first column; integers read as floats, the flag as bools."""
+    other = "in_contact" if first == "s" else "s"
+    path = tmp_path / "t.csv"
+    path.write_text(f"{first},t,f_t,f_n,speed,{other},note\n"
+                    "1,0,5,3,0,0,a\n0,1,6,3,0,1,b\n")
+    (tr,) = iter_trace(path)
+    assert tr.t.dtype == tr.f_t.dtype == tr.s.dtype == np.float64
+    assert tr.in_contact.dtype == np.bool_
+    s, contact = ([1.0, 0.0], [False, True]) if first == "s" else ([0.0, 1.0], [True, False])
+    assert tr.s.tolist() == s and tr.in_contact.tolist() == contact
+    bad = tmp_path / "b.csv"
+    bad.write_text(f"{first},t,f_t,f_n,speed,{other},note\n"
+                   + ("1,0,5,3,0,0.5,a\n" if first == "s" else "0.5,0,5,3,0,0,a\n"))
+    with pytest.raises(InputError) as e:
+        read_trace(bad)
+    assert (e.value.path, e.value.line, e.value.field) == (bad, 2, "in_contact")
+
+
+def test_run_counts_against_numpy_and_events_json_text(tmp_path):
+    from mlicut.monitor.io import RunCounts, write_json
+
+    rng = np.random.default_rng(5)
+    t = np.arange(50) * 0.01
+    run = run_monitor(MonitorParams(), t, 5.5 + rng.normal(0, 0.1, 50), [3.0] * 50,
+                      [0.004] * 50)
+    cond = run.condition.copy()
+    cond[[10, 20]] = int(Condition.FAULT)
+    run = run._replace(condition=cond, abort=np.arange(50) >= 30)
+    counts = RunCounts()
+    counts.add(t[:25], run._replace(**{k: getattr(run, k)[:25] for k in run._fields}))
+    counts.add(t[25:], run._replace(**{k: getattr(run, k)[25:] for k in run._fields}))
+    d = counts.to_json([])
+    assert d == {"events": [], "first_abort_time": t[30], "fault_samples": 2,
+                 "samples": 50, "updated_samples": int(np.count_nonzero(run.updated))}
+    write_json(tmp_path / "e.json", {"a": [1.5, float("nan")], "b": {"c": float("inf")},
+                                     "d": (float("-inf"), 2)})
+    assert (tmp_path / "e.json").read_text() == (
+        '{\n  "a": [\n    1.5,\n    null\n  ],\n  "b": {\n    "c": null\n  },\n'
+        '  "d": [\n    null,\n    2\n  ]\n}\n')
+
+
+def test_monitor_csv_writes_integer_times_as_floats_via_a_part_file(tmp_path):
+    from mlicut.monitor.io import _atomic_text
+
+    f = _atomic_text(tmp_path / "x.csv")
+    assert f.name.endswith("x.csv.part")
+    f.close()
+    run = run_monitor(MonitorParams(), [0.0, 1.0], [5.5, 5.5], [3.0, 3.0], [0.004, 0.004])
+    write_monitor_csv(tmp_path / "monitor.csv", [0, 1], run)
+    rows = (tmp_path / "monitor.csv").read_text().splitlines()
+    assert [r.split(",")[0] for r in rows[1:]] == ["0.0", "1.0"]
