@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 from mlicut.monitor import Condition, MonitorParams, Reason, TaskMonitor
 from mlicut.monitor.health import NEW, REPEAT, SensorHealth
@@ -73,3 +74,137 @@ def test_a_sensor_fault_reports_the_residual_of_the_faulty_sample():
     assert out.condition == Condition.FAULT and out.reason == Reason.SENSOR_SATURATED
     assert out.f_t_hat == pytest.approx(f_hat, rel=1e-15)
     assert out.residual == pytest.approx(7.0 - f_hat, rel=1e-15) and out.abort
+
+
+# ---------------------------------------------------------------- the FAULT output
+def test_a_fault_reports_the_current_slope_and_no_update():
+    p = MonitorParams(window=3, estimator="paper")
+    m = TaskMonitor(p)
+    assert math.isnan(m.step(0.0, 5.0, math.inf, 0.005).slope)  # a FAULT before any sample
+    for k in range(3):
+        m.step(0.01 * (k + 1), 5.0, 1.0 + k, 0.005)
+    out = m.step(0.01, 5.0, 2.0, 0.005)  # time not increasing: FAULT
+    assert out.condition == Condition.FAULT and out.reason == Reason.FAULT
+    assert out.slope == m.slope and 99.0 < out.slope < 101.0  # 1 N per 10 ms
+    assert out.updated is False and out.abort is True
+
+
+# ---------------------------------------------------------------- run_monitor
+def test_run_monitor_output_dtypes_and_an_empty_trace():
+    from mlicut.monitor import run_monitor
+
+    want = {"condition": "int8", "reason": "int8", "updated": "bool", "abort": "bool"}
+    p = MonitorParams(estimator="paper")
+    for n in (0, 3):
+        t = [0.01 * k for k in range(n)]
+        out = run_monitor(p, t, [5.0] * n, [2.0] * n, [0.005] * n)
+        for name in out._fields:
+            col = getattr(out, name)
+            assert col.shape == (n,) and col.dtype == want.get(name, "float64"), (name, n)
+
+
+def test_run_monitor_reads_integers_as_floats():
+    """Large integer inputs: the window sums in integer arithmetic would differ from the
+    float arithmetic of a float trace (the replay of a file gives floats)."""
+    from mlicut.monitor import run_monitor
+
+    n = 8
+    t = [k * 10 ** 9 for k in range(n)]
+    f_n = [99_000 - 7_919 * k * k for k in range(n)]
+    f_t = [1 + (k % 3) for k in range(n)]
+    p = MonitorParams(estimator="paper", window=3, force_range=1e5, observability_threshold=0.0,
+                      contact_threshold=0.0)
+    ints = run_monitor(p, t, f_t, f_n, [1] * n)
+    floats = run_monitor(p, [float(x) for x in t], [float(x) for x in f_t],
+                         [float(x) for x in f_n], [1.0] * n)
+    for name in ints._fields:
+        assert np.array_equal(getattr(ints, name), getattr(floats, name), equal_nan=True), name
+        assert getattr(ints, name).dtype == getattr(floats, name).dtype
+
+
+def test_run_monitor_passes_contact_flags_with_positions_to_the_robust_detector():
+    from mlicut.monitor import run_monitor
+    from mlicut.monitor.robust import make_monitor
+
+    n = 5
+    t = [0.01 * k for k in range(n)]
+    s = [0.001 * k for k in range(n)]
+    flags = [False] * n
+    out = run_monitor(make_monitor(MonitorParams()), t, [5.0] * n, [3.0] * n, [0.005] * n,
+                      flags, s)
+    assert out.reason.tolist() == [Reason.NO_CONTACT] * n
+    out = run_monitor(make_monitor(MonitorParams()), t, [5.0] * n, [3.0] * n, [0.005] * n,
+                      [True] * n, s)
+    assert Reason.NO_CONTACT not in out.reason.tolist()
+
+
+# ---------------------------------------------------------------- params, conditions, estimators
+def test_params_from_dict_keeps_the_base_and_names_unknown_keys():
+    from mlicut.monitor import InputError
+
+    base = MonitorParams(window=50, mu0=0.3)
+    p = MonitorParams.from_dict({"mu0": 0.4}, base=base)
+    assert p.window == 50 and p.mu0 == 0.4
+    assert MonitorParams.from_dict({"mu0": 0.4}).window == MonitorParams().window
+    with pytest.raises(InputError) as e:
+        MonitorParams.from_dict({"wndow": 3}, source="p.toml")
+    assert str(e.value).startswith("p.toml: 'wndow': unknown monitor parameter (known: ")
+
+
+def test_params_from_toml_without_the_table_names_the_file(tmp_path):
+    from mlicut.monitor import InputError
+
+    f = tmp_path / "p.toml"
+    f.write_text("[other]\nmu0 = 0.4\n", encoding="utf-8")
+    with pytest.raises(InputError) as e:
+        MonitorParams.from_toml(f, table="monitor")
+    assert str(e.value) == f"{f}: no [monitor] table" and e.value.path == f
+    assert MonitorParams.from_toml(f, table="other").mu0 == 0.4
+
+
+def test_params_field_names_are_the_dataclass_fields_in_order():
+    import dataclasses
+
+    names = MonitorParams.field_names()
+    assert names == tuple(f.name for f in dataclasses.fields(MonitorParams))
+    assert names[:3] == ("obstruction_threshold", "tearing_threshold", "sliding_threshold")
+    assert names == tuple(MonitorParams().to_dict())
+
+
+def test_reason_labels_round_trip():
+    for r in Reason:
+        assert str(r) == r.label == r.name.lower()
+        assert Reason.from_label(f"  {r.label.upper()} ") is r
+    with pytest.raises(KeyError):
+        Reason.from_label("nope")
+
+
+@pytest.mark.parametrize(("m", "c", "valid"), [
+    (0.0, 0.0, True), (0.5, 4.0, True), (-1e-300, 4.0, False), (0.5, -1e-300, False),
+    (math.inf, 4.0, False), (0.5, math.inf, False), (math.nan, 4.0, False),
+    (0.5, math.nan, False),
+])
+def test_is_valid_estimate(m, c, valid):
+    from mlicut.monitor.estimators import is_valid_estimate
+
+    assert is_valid_estimate(m, c) is valid
+
+
+def test_the_estimator_wrappers_default_to_table_ii():
+    from mlicut.monitor.estimators import KalmanEstimator, PaperRLS
+
+    p = MonitorParams()
+    rls = PaperRLS()
+    assert rls.x.tolist() == [p.mu0, p.fc0] and rls.P.tolist() == [[p.p0, 0.0], [0.0, p.p0]]
+    assert rls.g == (1 / p.lambda_mu ** 2, 1 / (p.lambda_mu * p.lambda_fc), 1 / p.lambda_fc ** 2)
+    k = KalmanEstimator(1e-4, 1e-3)
+    assert k.x.tolist() == [p.mu0, p.fc0] and k.P.tolist() == [[p.p0, 0.0], [0.0, p.p0]]
+    assert (k.r, k.p_max) == (p.kalman_r, p.kalman_p_max)
+
+
+def test_format_table_without_labels_shows_na_rates():
+    from mlicut.monitor.scoring import format_table, score
+
+    text = format_table(score([], []))
+    assert text.splitlines()[-1] == ("False positive rate n/a (sum FP / sum labeled), "
+                                     "false negative rate n/a (sum FN / sum labeled)")
