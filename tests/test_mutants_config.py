@@ -209,3 +209,46 @@ def test_read_toml_errors(tmp_path):
         read_toml(bad)
     with pytest.raises(InputError, match=r"missing\.toml: cannot read file: No such file"):
         read_toml(tmp_path / "missing.toml")
+
+
+def test_each_single_bound_applies_to_every_element_of_a_vector():
+    @dataclass(frozen=True)
+    class Vectors:
+        skipped: float = field(init=False, default=0.0)  # not an init field: never checked
+        lo: tuple[float, float] = param((0.0, 0.0), lo=0.0)
+        hi: tuple[float, float] = param((0.0, 0.0), hi=1.0)
+        gt: tuple[float, float] = param((1.0, 1.0), gt=0.0)
+        lt: tuple[float, float] = param((0.0, 0.0), lt=1.0)
+
+        def __post_init__(self) -> None:
+            check_fields(self)
+
+    Vectors()
+    for name, bad in (("lo", (0.0, -1.0)), ("hi", (0.0, 2.0)), ("gt", (1.0, 0.0)),
+                      ("lt", (0.0, 1.0))):
+        with pytest.raises(ValueError, match=rf"^Vectors\.{name} must be "):
+            Vectors(**{name: bad})
+
+
+def test_free_tables_fixed_arrays_without_a_unit_and_unknown_types():
+    @dataclass(frozen=True)
+    class Misc:
+        free: dict = param(default_factory=dict)
+        pair: tuple[int, int] = param((1, 2))
+        bag: set = param(default_factory=set)
+
+    assert load(Misc, {"free": {"anything": [1, "x"]}}).free == {"anything": [1, "x"]}
+    with pytest.raises(InputError) as e:
+        load(Misc, {"pair": [1]}, source="m.toml")
+    assert str(e.value) == "m.toml: 'pair': must be an array of 2 numbers"
+    assert load(Misc, {"pair": [3, 4]}).pair == (3, 4)
+    with pytest.raises(TypeError, match=r"^bag: cannot load a field of type <class 'set'>$"):
+        load(Misc, {"bag": [1]})
+
+
+def test_read_toml_not_utf8_names_the_file(tmp_path):
+    bad = tmp_path / "b.toml"
+    bad.write_bytes(b"x = \xff\n")
+    with pytest.raises(InputError) as e:
+        read_toml(bad)
+    assert str(e.value) == f"{bad}: not UTF-8 text (TOML files must be UTF-8)"
