@@ -208,3 +208,24 @@ def test_format_table_without_labels_shows_na_rates():
     text = format_table(score([], []))
     assert text.splitlines()[-1] == ("False positive rate n/a (sum FP / sum labeled), "
                                      "false negative rate n/a (sum FN / sum labeled)")
+
+
+def test_sane_at_each_physical_limit_exactly():
+    from mlicut.monitor.task_monitor import SPEED_LIMIT, TIME_LIMIT
+
+    p = MonitorParams()
+    fr = p.force_range
+    m = TaskMonitor(p)
+    assert m.sane(TIME_LIMIT, 0.0, 0.0, 0.0) and m.sane(-TIME_LIMIT, 0.0, 0.0, 0.0)
+    assert not m.sane(math.nextafter(TIME_LIMIT, math.inf), 0.0, 0.0, 0.0)
+    assert not m.sane(math.nextafter(-TIME_LIMIT, -math.inf), 0.0, 0.0, 0.0)
+    assert m.sane(0.0, 0.0, 0.0, SPEED_LIMIT) and m.sane(0.0, 0.0, 0.0, -SPEED_LIMIT)
+    for f in (fr, -fr):
+        assert not m.sane(0.0, f, 0.0, 0.0) and not m.sane(0.0, 0.0, f, 0.0)
+    m.step(1.0, 5.0, 3.0, 0.005)
+    assert not m.sane(1.0, 5.0, 3.0, 0.005) and m.sane(math.nextafter(1.0, 2.0), 5.0, 3.0, 0.0)
+    # step() inlines the same test: the same verdicts.
+    for args in ((TIME_LIMIT, 0.0, 0.0, 0.0), (2.0, fr, 0.0, 0.0), (2.0, 0.0, -fr, 0.0),
+                 (2.0, 0.0, 0.0, -SPEED_LIMIT), (-TIME_LIMIT, 0.0, 0.0, 0.0)):
+        sane = TaskMonitor(p).sane(*args)
+        assert (TaskMonitor(p).step(*args).condition != Condition.FAULT) == sane, args
