@@ -229,3 +229,25 @@ def test_sane_at_each_physical_limit_exactly():
                  (2.0, 0.0, 0.0, -SPEED_LIMIT), (-TIME_LIMIT, 0.0, 0.0, 0.0)):
         sane = TaskMonitor(p).sane(*args)
         assert (TaskMonitor(p).step(*args).condition != Condition.FAULT) == sane, args
+
+
+def test_throttled_and_rejected_outputs_carry_false_and_the_latch_as_bools():
+    p = MonitorParams(estimator="paper", window=3, observability_threshold=0.0, mu0=0.5,
+                      fc0=4.0)
+    m = TaskMonitor(p)
+    outs = [m.step(0.0, 5.0, 2.0, 0.0),  # not moving
+            m.step(0.01, 5.0, 0.1, 0.005)]  # no contact
+    assert [(o.reason, o.updated, o.abort) for o in outs] == [
+        (Reason.NOT_MOVING, False, False), (Reason.NO_CONTACT, False, False)]
+    assert all(o.updated is False and o.abort is False for o in outs)
+    m.step(0.02, 50.0, 2.0, 0.005)  # bunching: the latch
+    outs = [m.step(0.03, 5.0, 2.0, 0.0), m.step(0.04, 5.0, 0.1, 0.005)]
+    assert all(o.updated is False and o.abort is True for o in outs)
+    # A rejected update (a negative F_c from a large negative innovation within the
+    # thresholds' reach: thresholds at their maximum).
+    q = p.replace(obstruction_threshold=1000.0, sliding_threshold=1000.0, fc0=0.0, mu0=0.0)
+    m = TaskMonitor(q)
+    for k in range(3):
+        out = m.step(0.01 * k, 0.0 if k < 2 else -50.0, 2.0 + k, 0.005)
+    assert out.reason == Reason.NEGATIVE_ESTIMATE and out.updated is False
+    assert out.abort is False
