@@ -486,22 +486,23 @@ def test_the_stiffest_of_two_obstructions_is_the_barrier():
 
 
 # ---------------------------------------------------------------- construction and profiles
-@pytest.mark.parametrize(("kw", "match"), [
-    (dict(seam="x"), "seam must be"),
-    (dict(p_BT=(0.0, 0.0)), "p_BT must be 3 finite"),
-    (dict(p_BT=(0.0, 0.0, math.nan)), "p_BT must be 3 finite"),
-    (dict(strategy="push"), "strategy must be"),
-    (dict(material="soft"), "material must be"),
-    (dict(anomalies=["bunching"]), "anomalies must be"),
-    (dict(seed=-1), "seed must be"),
-    (dict(seed=1.5), "seed must be"),
-    (dict(period=0.0), "period must be"),
-    (dict(period=math.inf), "period must be"),
+@pytest.mark.parametrize(("kw", "message"), [
+    (dict(seam="x"), "seam must be a mlicut.systems.seam.Seam"),
+    (dict(p_BT=(0.0, 0.0)), "p_BT must be 3 finite numbers (m)"),
+    (dict(p_BT=(0.0, 0.0, math.nan)), "p_BT must be 3 finite numbers (m)"),
+    (dict(strategy="push"), "strategy must be 'compression' or 'tension'"),
+    (dict(material="soft"), "material must be a MaterialParams"),
+    (dict(anomalies=["bunching"]), "anomalies must be AnomalySpec instances"),
+    (dict(seed=-1), "seed must be a non-negative integer"),
+    (dict(seed=1.5), "seed must be a non-negative integer"),
+    (dict(period=0.0), "period must be > 0 s"),
+    (dict(period=math.inf), "period must be > 0 s"),
 ])
-def test_bad_construction_is_refused(kw, match):
+def test_bad_construction_is_refused(kw, message):
     args = dict(seam=_seam()) | kw
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises(ValueError) as e:
         ContactLaw(**args)
+    assert str(e.value) == message
 
 
 def test_defaults_and_accepted_values():
@@ -509,6 +510,8 @@ def test_defaults_and_accepted_values():
     assert law.material == MaterialParams() and law.strategy == "compression"
     assert law.period == 0.002 and law.p_BT == (0.0, 0.0, 0.0) and law.anomalies == ()
     assert ContactLaw(seam=_seam(), seed=np.int64(0)).mu_k(0.1) == law.mu_k(0.1)
+    assert ContactLaw(seam=_seam()).F_c(0.1) == ContactLaw(seam=_seam(), seed=0).F_c(0.1)
+    assert ContactLaw(seam=_seam()).F_c(0.1) != ContactLaw(seam=_seam(), seed=1).F_c(0.1)
 
 
 def test_the_period_is_the_bristle_tick():
@@ -576,3 +579,154 @@ def test_the_profile_is_the_gaussian_filtered_noise_of_its_docstring():
         s = -mat.surface_margin + i * ds
         assert law.mu_k(s) == pytest.approx(0.5 + 0.2 * g_mu[i], abs=1e-12)
         assert law.F_c(s) == pytest.approx(4.0 + 1.5 * g_fc[i], abs=1e-12)
+
+
+# ---------------------------------------------------------------- more exact cases
+def test_a_shallow_press_pushes_less_than_a_newton():
+    law = _law()
+    (f,) = _ticks(law, law.initial_state(), 1, 0.1, z=-1e-4)
+    assert f[2] == pytest.approx(0.3, rel=1e-12)
+
+
+def test_hooked_above_the_surface_the_tape_tension_is_the_normal_force_of_friction():
+    """Pulled 2 mm up under the tape: F_n = −3 N, and sliding f_x = −(μ_k·|F_n| + F_c)."""
+    law = _law(strategy="tension")
+    internal = law.initial_state()
+    _ticks(law, internal, 1, 0.1, z=0.0)
+    f = _ticks(law, internal, 40, 0.1, z=2e-3, sd=0.005, t0=0.001)[-1]
+    assert f[2] == pytest.approx(-3.0, rel=1e-12)
+    assert f[0] == pytest.approx(-(0.5 * 3.0 + 4.0), rel=1e-12)
+
+
+def test_hooked_at_the_surface_exactly_no_tape_force():
+    law = _law(strategy="tension")
+    internal = law.initial_state()
+    _ticks(law, internal, 1, 0.1, z=0.0)
+    (f,) = _ticks(law, internal, 1, 0.1, z=0.0, zd=0.01)
+    assert internal[I_HOOKED] == 1.0 and f[2] == 0.0
+
+
+def test_the_tape_never_pushes_even_a_little():
+    law = _law(strategy="tension")
+    m = law.material
+    internal = law.initial_state()
+    _ticks(law, internal, 1, 0.1, z=0.0)
+    (f,) = _ticks(law, internal, 1, 0.1, z=1e-3, zd=-0.1)  # -(1.5 - 2) = +0.5 N: clipped
+    assert -(m.tape_stiffness * 1e-3 - m.tape_damping * 0.1) == pytest.approx(0.5)
+    assert f[2] == 0.0
+
+
+def test_sinking_ploughs_only_below_the_surface_and_a_small_magnitude_counts():
+    law = _law([AnomalySpec("sinking", start=0.0, duration=10.0, magnitude=0.5)],
+               strategy="tension")
+    internal = law.initial_state()
+    _ticks(law, internal, 1, 0.1, z=0.0)
+    f = _ticks(law, internal, 40, 0.1, z=2e-3, sd=0.005, t0=0.001)[-1]  # hooked, above
+    assert f[0] == pytest.approx(-(0.5 * 3.0 + 4.0), rel=1e-12)
+    law = _law([AnomalySpec("sinking", start=0.0, duration=10.0, magnitude=0.5)])
+    f = _ticks(law, law.initial_state(), 300, 0.1, z=-2e-3, sd=0.005)[-1]
+    assert f[0] == pytest.approx(-(0.5 * 3.0 + 0.5 * 2.0 + 4.0), rel=1e-12)
+
+
+def test_two_sinkings_add_their_resistance():
+    law = _law([AnomalySpec("sinking", start=0.0, duration=10.0, magnitude=1.0),
+                AnomalySpec("sinking", start=0.0, duration=10.0, magnitude=2.0)])
+    f = _ticks(law, law.initial_state(), 300, 0.1, z=-2e-3, sd=0.005)[-1]
+    assert f[0] == pytest.approx(-(0.5 * 3.0 + 3.0 * 2.0 + 4.0), rel=1e-12)
+
+
+def test_the_truth_is_the_first_of_two_active_anomalies():
+    law = _law([AnomalySpec("slipping", start=0.0, duration=1.0),
+                AnomalySpec("bunching", start=0.0, duration=1.0)])
+    internal = law.initial_state()
+    _ticks(law, internal, 3, 0.1)
+    assert internal[I_TRUTH] == 1.0
+
+
+def test_a_pending_progress_anomaly_does_not_hide_a_later_one():
+    """The first anomaly waits for the front at 0.2 m; the second (time-triggered, then a
+    progress-triggered third at 0.05 m) act meanwhile; onsets are stored per anomaly."""
+    law = _law([AnomalySpec("tearing", at=0.2, duration=1.0),
+                AnomalySpec("bunching", start=0.0, duration=1.0, magnitude=1.0),
+                AnomalySpec("bunching", at=0.05, duration=1.0, magnitude=2.0)])
+    internal = law.initial_state()
+    f = _ticks(law, internal, 40, 0.1, sd=0.005)[-1]
+    assert internal[I_TRUTH] == 2.0
+    assert internal[I_ONSET0:I_ONSET0 + 3] == [math.inf, 0.0, pytest.approx(0.002)]
+    assert f[0] == pytest.approx(-(5.5 + 3.0), rel=1e-12)
+
+
+def test_of_two_equally_stiff_obstructions_the_first_is_the_barrier():
+    law = _law([AnomalySpec("hard_obstruction", at=0.05, duration=10.0, magnitude=1.0e4),
+                AnomalySpec("hard_obstruction", at=0.06, duration=10.0, magnitude=1.0e4)])
+    internal = law.initial_state()
+    internal[I_PROGRESS] = 0.06
+    (f,) = _ticks(law, internal, 1, 0.055, z=1e-3, sd=0.0)
+    assert f[0] == pytest.approx(-1.0e4 * 0.005, rel=1e-12)
+
+
+@pytest.mark.parametrize("contact", [True, False])
+def test_a_soft_obstruction_and_a_small_penetration_count(contact):
+    """k_b = 0.5 N/m, and 1e4 N/m pressed 50 µm in (0.5 N): both below 1 N, both count."""
+    z = -1e-3 if contact else 1e-3
+    law = _law([AnomalySpec("hard_obstruction", at=0.05, duration=10.0, magnitude=0.5)])
+    internal = law.initial_state()
+    internal[I_PROGRESS] = 0.05
+    (f,) = _ticks(law, internal, 1, 0.07, z=z, sd=0.0)
+    if not contact:  # the barrier spring alone: 0.5 N/m × 20 mm
+        assert f[0] == pytest.approx(-0.5 * 0.02, rel=1e-12)
+    law = _law([AnomalySpec("hard_obstruction", at=0.05, duration=10.0, magnitude=1.0e4)])
+    internal = law.initial_state()
+    internal[I_PROGRESS] = 0.05
+    internal[I_DELTA] = 7.5e-5  # 7.5 N: above the kinetic 5.5 N + 0.5 N, below static 7.15 + 0.5
+    (f,) = _ticks(law, internal, 1, 0.05005, z=z, sd=0.0)
+    if contact:  # a barrier force: no static excess, the limit is 5.5 + 0.5 = 6 N
+        assert f[0] == pytest.approx(-6.0, rel=1e-9) and internal[I_SLIDING] == 1.0
+    else:
+        assert f[0] == pytest.approx(-1.0e4 * 5e-5, rel=1e-9)
+
+
+def test_an_obstruction_ahead_of_the_blade_does_not_pull_it():
+    law = _law([AnomalySpec("hard_obstruction", at=0.05, duration=10.0, magnitude=5.0e4)])
+    internal = law.initial_state()
+    internal[I_PROGRESS] = 0.05
+    f = _ticks(law, internal, 40, 0.049, sd=0.005)[-1]  # 1 mm before the barrier
+    assert f[0] == pytest.approx(-1.5, rel=1e-12)  # (1 mm behind the front: friction only)
+
+
+def test_an_obstruction_at_its_height_exactly_is_passed_over():
+    law = _law([AnomalySpec("hard_obstruction", at=0.05, duration=10.0, magnitude=5.0e4)],
+               strategy="tension")
+    m = law.material
+    internal = law.initial_state()
+    internal[I_PROGRESS] = 0.05
+    _ticks(law, internal, 1, 0.051, z=0.0)
+    f = _ticks(law, internal, 40, 0.051, z=m.obstruction_height, sd=0.005, t0=0.001)[-1]
+    fn = m.tape_stiffness * m.obstruction_height
+    assert f[0] == pytest.approx(-(0.5 * fn + 4.0), rel=1e-12)  # no barrier force
+
+
+def test_a_bristle_pulled_back_against_an_obstruction_keeps_the_forward_limit():
+    """Past the barrier (50 N) with the bristle deflected back beyond its limit while the
+    blade moves forward: it breaks away backward; f = −(k_st·δ + d_st·ṡ) = +1.5 − 0.4."""
+    law = _law([AnomalySpec("hard_obstruction", at=0.05, duration=10.0, magnitude=5.0e4)])
+    internal = law.initial_state()
+    internal[I_PROGRESS] = 0.05
+    internal[I_DELTA] = -1e-4
+    (f,) = _ticks(law, internal, 1, 0.051, sd=0.005)
+    assert internal[I_SLIDING] == 1.0 and internal[I_DELTA] == pytest.approx(-1.5e-5)
+    assert f[0] == pytest.approx(1.5 - 0.4, rel=1e-12)
+
+
+@pytest.mark.parametrize("sd", [0.005, -0.005])
+def test_a_saturated_bristle_at_rest_sticks_again(sd):
+    """After sliding, δ sits exactly on the limit (k_st·δ = limit, not above it): at rest
+    the blade sticks again at once."""
+    law = _law()
+    internal = law.initial_state()
+    _ticks(law, internal, 30, 0.1, sd=sd)
+    lim = 5.5 if sd > 0 else 1.5
+    assert law.material.stick_stiffness * internal[I_DELTA] == math.copysign(lim, sd)
+    assert internal[I_SLIDING] == 1.0
+    (f,) = _ticks(law, internal, 1, 0.1, sd=0.0, t0=0.1)
+    assert internal[I_SLIDING] == 0.0 and f[0] == pytest.approx(-math.copysign(lim, sd))
