@@ -519,3 +519,23 @@ def test_initial_state_and_the_immutable_state_is_shared_by_copies():
     assert st == OperatorState(t0=0.0, s0=0.03) and st.phase == P.APPROACH
     assert copy.copy(st) is st and copy.deepcopy(st) is st
     assert script.plan.s_start == 0.03
+
+
+def test_position_mode_reaction_holds_the_depth_reached_and_the_drift_derivative():
+    """Position mode with the drift ramping in over 1.5 s: a reaction while cutting holds
+    z = −depth_at(cutting time at the reaction), with no jump; dz/dt matches the drift."""
+    plan = _react_plan(force_control=False, depth=0.0006, depth_variation=0.0004,
+                       depth_variation_time=3.0, seed=9, approach_height=0.002)
+    script = OperatorScript(plan)
+    for tau in (0.2, 0.7, 1.2, 2.5):
+        fd = (script._z_cut(tau + 1e-6) - script._z_cut(tau - 1e-6)) / 2e-6
+        assert script._dz_cut(tau) == pytest.approx(fd, rel=1e-6, abs=1e-12)
+    rows = _run(script, 4.0, lambda t: _tlm(abort=1.0 if t >= 1.5 else 0.0))
+    ch = _changes(rows)
+    assert ch[:3] == [(0.0, P.TOUCHDOWN), (pytest.approx(0.26), P.CUTTING),
+                      (pytest.approx(1.8), P.STOPPED)]
+    assert _check_kinematics(script, rows, 0.01) > 300
+    st = next(st for t, st, _ in rows if t >= 1.8)
+    assert st.tau0 == pytest.approx(1.8 - 0.26, abs=1e-9)
+    assert st.z0 == pytest.approx(-script.depth_at(1.8 - 0.26), abs=1e-15)
+    assert rows[-1][2][CMD_P][2] == pytest.approx(st.z0, abs=1e-15)
