@@ -68,6 +68,8 @@ def test_a_tiny_but_nonzero_direction_is_accepted():
     assert seam.u_W == (1.0, 0.0, 0.0) and seam.length == 1e-9
     with pytest.raises(ValueError):
         Seam("tinier", (0.0, 0.0, 0.0), (1e-13, 0.0, 0.0), (0.0, 0.0, 1.0))
+    with pytest.raises(ValueError):  # exactly 1e-12 m (sqrt(1e-24) is 1e-12 exactly): refused
+        Seam("tie", (0.0, 0.0, 0.0), (1e-12, 0.0, 0.0), (0.0, 0.0, 1.0))
 
 
 def test_coords_point_and_the_vector_maps_against_numpy():
