@@ -539,3 +539,21 @@ def test_position_mode_reaction_holds_the_depth_reached_and_the_drift_derivative
     assert st.tau0 == pytest.approx(1.8 - 0.26, abs=1e-9)
     assert st.z0 == pytest.approx(-script.depth_at(1.8 - 0.26), abs=1e-15)
     assert rows[-1][2][CMD_P][2] == pytest.approx(st.z0, abs=1e-15)
+
+
+def test_a_plan_done_at_its_start_holds_the_cutting_height():
+    plan = CutPlan(seam=_seam(), s_start=0.02, stop_at=0.02, approach_height=0.001,
+                   touchdown_speed=0.01, force_ramp_time=0.0, touchdown_z=-0.0002)
+    rows = _run(OperatorScript(plan), 0.3)
+    assert rows[-1][1].phase == P.DONE
+    assert rows[-1][2][CMD_P] == pytest.approx((0.02, 0.0, -0.0002), abs=1e-15)
+
+
+def test_a_pause_just_within_the_tolerance_behind_the_start_is_taken():
+    """A pause at s_start − 1e-9 m (the event tolerance exactly) is not behind the cutter."""
+    s0 = 0.01
+    plan = CutPlan(seam=_seam(), s_start=s0, stop_at=0.012, approach_height=0.001,
+                   touchdown_speed=0.01, force_ramp_time=0.0, speed_ramp_time=0.0,
+                   pauses=[(s0 - 1e-9, 0.3)])
+    rows = _run(OperatorScript(plan), 1.0)
+    assert [p for _, p in _changes(rows)] == [P.TOUCHDOWN, P.PAUSED, P.CUTTING, P.DONE]
