@@ -60,7 +60,8 @@ def test_an_unreadable_labels_file_is_named(tmp_path, data, line, field, start):
     with pytest.raises(InputError) as e:
         read_labels(path)
     assert (e.value.path, e.value.line, e.value.field) == (path, line, field)
-    assert start in str(e.value)
+    assert str(e.value).startswith(f"{path}" + (f":{line}" if line else "") +
+                                   (f": '{field}'" if field else "") + ": " + start)
 
 
 def test_a_missing_labels_file_is_named(tmp_path):
@@ -203,3 +204,32 @@ def test_monitor_csv_writes_integer_times_as_floats_via_a_part_file(tmp_path):
     write_monitor_csv(tmp_path / "monitor.csv", [0, 1], run)
     rows = (tmp_path / "monitor.csv").read_text().splitlines()
     assert [r.split(",")[0] for r in rows[1:]] == ["0.0", "1.0"]
+
+
+def test_rows_numpy_would_misread_go_to_the_cell_by_cell_reader(tmp_path):
+    """A '#' is not a comment, and a ragged row after a text column is named."""
+    path = tmp_path / "t.csv"
+    path.write_text("t,f_t,f_n,speed\n0,5,3,0.004\n0.01,5,3,0.004#x\n")
+    with pytest.raises(InputError, match="not a number: '0.004#x'") as e:
+        read_trace(path)
+    assert (e.value.path, e.value.line, e.value.field) == (path, 3, "speed")
+    path.write_text("t,f_t,f_n,speed,note\n0,5,3,0.004," + "x" * 200_000 + "\n")
+    with pytest.raises(InputError, match="not a readable CSV file") as e:  # csv's limit
+        read_trace(path)
+    assert e.value.path == path
+    path.write_text("t,f_t,f_n,speed," + "x" * 200_000 + "\n0,5,3,0.004,a\n")  # in the header
+    with pytest.raises(InputError, match="not a readable CSV file") as e:
+        read_trace(path)
+    assert e.value.path == path
+    path.write_text("t,f_t,f_n,speed,note\n0,5,3,0.004,a\n0.01,5,3,0.004\n")
+    with pytest.raises(InputError, match="4 cells where the header has 5") as e:
+        read_trace(path)
+    assert (e.value.path, e.value.line) == (path, 3)
+
+
+def test_in_contact_as_the_first_column_on_numpy_s_reader(tmp_path):
+    path = tmp_path / "t.csv"
+    path.write_text("in_contact,t,f_t,f_n,speed\n1,0,5,3,0\n0,0.01,5,3,0\n")
+    (tr,) = iter_trace(path)
+    assert tr.in_contact.dtype == np.bool_ and tr.in_contact.tolist() == [True, False]
+
