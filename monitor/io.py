@@ -153,7 +153,8 @@ def iter_trace(path: str | Path, chunk_rows: int = 100_000) -> Iterator[Trace]:
     lines whole, and the cell-by-cell reader below (Python's ``float`` and the csv module)
     takes over from the first chunk the fast one refuses (a quoted cell, a text column, a
     ragged or malformed row, ...) to the end of the file, and names the bad line. Both
-    parse a number to the correctly rounded float; the fast one is ~10x faster.
+    parse a number to the correctly rounded float; numpy's took 0.15 s for 200 000 rows here,
+    the csv module with float() 1.0 s.
 
     Raises:
         InputError: as :func:`read_trace`, when the reading reaches the bad line (chunks

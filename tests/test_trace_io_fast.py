@@ -182,7 +182,7 @@ def test_monitor_csv_refuses_columns_of_unequal_length(tmp_path):
 
 def test_numpy_takes_plain_numeric_chunks_and_refuses_the_rest():
     """The speed is in the fast path: it must take what it can (else every file would be
-    read cell by cell, correctly but ~10x slower) and refuse what it cannot."""
+    read cell by cell, correctly but several times slower) and refuse what it cannot."""
     from mlicut.monitor.io import _TraceLayout
 
     layout = _TraceLayout(["t", "f_t", "f_n", "speed", "in_contact"])
