@@ -31,8 +31,9 @@ equations). Per sample, in this order:
    drift_margin + sigma_k sigma_d (a rise of the resistance faster than the seam drifts).
    A condition is flagged once its samples outnumber the other readings by
    ``persistence`` (each other reading takes one count off, so a stick-slipping bunching
-   still adds up); while it is pending the estimator does not learn (so an onset is not
-   absorbed).
+   still adds up; a reading above sigma_k sigma that only the static-friction allowance
+   excuses neither adds to nor takes from a pending BUNCHING); while it is pending the
+   estimator does not learn (so an onset is not absorbed).
 7. NORMAL: the tracker and the reference update (random-walk Kalman filters whose process
    noise is proportional to the length of fresh tape cut since the last update: the
    material varies along the seam, not with time), unless the breakaway is still settling
@@ -204,7 +205,7 @@ class RobustTaskMonitor(TaskMonitor):
             bound = p.sigma_k * sigma + p.breakaway_allowance
             self._bound = bound
             found = Condition.BUNCHING if r > bound else Condition.NORMAL
-            return self._judge(found, f_hat, r, slope, reason)
+            return self._judge(found, f_hat, r, slope, reason, r > p.sigma_k * sigma)
 
         since_restart = t - self._t_restart
         allowance = p.breakaway_allowance * math.exp(-since_restart / p.breakaway_tau)
@@ -213,7 +214,8 @@ class RobustTaskMonitor(TaskMonitor):
             bound = p.sigma_k * sigma + p.breakaway_allowance
             self._bound = bound
             found = Condition.BUNCHING if r > bound else Condition.NORMAL
-            return self._judge(found, f_hat, r, slope, Reason.NOT_MOVING)
+            return self._judge(found, f_hat, r, slope, Reason.NOT_MOVING,
+                               r > p.sigma_k * sigma)
         found = self._classify(f_t, f_n, r, sigma, allowance)
         if self._flagged and found != self._flagged:
             # A flagged anomaly ended (or turned into another kind): the tracker may have
@@ -226,7 +228,8 @@ class RobustTaskMonitor(TaskMonitor):
             found = self._classify(f_t, f_n, r, sigma, allowance)
         if found != Condition.NORMAL or self._pending != Condition.NORMAL:
             # A normal sample while a condition is pending is judged, not learned from.
-            return self._judge(found, f_hat, r, slope, Reason.ANOMALY)
+            return self._judge(found, f_hat, r, slope, Reason.ANOMALY,
+                               r > p.sigma_k * sigma)
         if allowance > 0.1 * sigma:
             self._e_prev = math.nan
             return self._out(Condition.NORMAL, f_hat, r, slope, False, Reason.SETTLING)
@@ -282,15 +285,27 @@ class RobustTaskMonitor(TaskMonitor):
         return self._out(Condition.NORMAL, f_hat, r, slope, False, reason)
 
     def _judge(self, found: Condition, f_hat: float, r: float, slope: float,
-               reason: Reason) -> MonitorOutput:
+               reason: Reason, excused: bool = False) -> MonitorOutput:
         """Persistence, nothing learned: a condition is flagged once it has outnumbered
         the other readings by `persistence` samples. Each sample of the pending kind adds
         one count, each other reading (normal or another kind) takes one off, and the
         pending kind changes only at zero. A strict run of `persistence` never formed in
         a stick-slipping bunching (development campaign seed 0, trial 3: F_t swinging
         between 3 and 14 N at 7 Hz against a prediction of 6 N, each slip reading normal
-        or sliding), while the leak still ignores isolated outliers."""
+        or sliding), while the leak still ignores isolated outliers.
+
+        `excused`: the residual is above sigma_k sigma but within the static-friction
+        allowance (at rest, behind the front, or while a breakaway settles). Static friction
+        and a pile-up both explain such a reading, so it neither adds to nor takes from a
+        pending BUNCHING (against any other kind it counts as a normal reading). Counted as
+        normal, the stalls of a blade stick-slipping through a bunching under slow force
+        control (development seed 0, trial 3: moving samples 5-7 N above the prediction,
+        resting ones 3-4.5 N above, under the 4.4 N rest bound) cancelled its moving
+        samples, and the bunching was never flagged."""
         self._e_prev = math.nan
+        if excused and found == Condition.NORMAL and self._pending == Condition.BUNCHING:
+            # The count holds; nothing is flagged on a reading that is not itself anomalous.
+            return self._out(Condition.NORMAL, f_hat, r, slope, False, Reason.ANOMALY)
         if found == self._pending and found != Condition.NORMAL:
             # Capped: once the anomaly ends, the flag stops at the next normal reading.
             self._count = min(self._count + 1, self._rp.persistence)

@@ -393,6 +393,42 @@ def test_a_stick_slipping_bunching_is_flagged_though_its_slips_read_normal() -> 
     assert flagged.size and 6.0 <= flagged[0] <= 6.2
 
 
+def stick_slip(tr: dict[str, np.ndarray], t0: float, stick: float, slip: float) -> None:
+    """From t0 on, in cycles of 4 samples: the blade moves for 2 with F_t `slip` N off the
+    prediction, then stalls for 2 (speed 0) with F_t `stick` N off it (in place)."""
+    k = np.arange(tr["t"].size)
+    on = tr["t"] >= t0
+    stalled = on & (k % 4 >= 2)
+    tr["speed"][stalled] = 0.0
+    tr["s"] = np.cumsum(tr["speed"]) * DT
+    tr["f_t"] = tr["f_t"] + np.where(on, np.where(stalled, stick, slip), 0.0)
+
+
+def test_stalls_excused_by_static_friction_do_not_cancel_a_stick_slipping_bunching() -> None:
+    """Development campaign seed 0, trial 3 (force control at 1.4 mm/s): through a bunching
+    the blade stalls and surges, moving samples 5 N above the prediction, resting ones 2 N
+    above it, above k sigma but under the rest bound (k sigma plus the static-friction
+    allowance). Counted as normal, each stall cancelled a surge and the tally never
+    reached its count; now the stalls hold it, and the surges alone flag it."""
+    tr = trace(12.0)
+    stick_slip(tr, 6.0, stick=2.0, slip=5.0)
+    cond = conditions(run(robust(), tr))
+    assert not cond[tr["t"] < 6.0].any()
+    flagged = tr["t"][cond == Condition.BUNCHING]
+    p = MonitorParams(estimator="robust").persistence
+    # 2 counts per 4-sample cycle: the p-th surge sample is sample 2 p - 2 after 6.0 s.
+    assert flagged.size and flagged[0] == pytest.approx(6.0 + (2 * p - 2) * DT, abs=0.6 * DT)
+
+
+def test_a_normal_stick_slipping_cut_is_not_flagged() -> None:
+    """The same stalls (2 N above the prediction, excused) between slips 2 N below it in a
+    cut with no anomaly: the stalls hold only a pending BUNCHING, so against the slips'
+    pending SLIDING they count as normal readings and nothing is flagged."""
+    tr = trace(12.0)
+    stick_slip(tr, 6.0, stick=2.0, slip=-2.0)
+    assert not conditions(run(robust(), tr)).any()
+
+
 def test_isolated_outliers_one_sample_in_three_are_not_a_condition() -> None:
     tr = trace(12.0)
     k = np.arange(tr["t"].size)
