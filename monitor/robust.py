@@ -285,7 +285,7 @@ class RobustTaskMonitor(TaskMonitor):
         return self._out(Condition.NORMAL, f_hat, r, slope, False, reason)
 
     def _judge(self, found: Condition, f_hat: float, r: float, slope: float,
-               reason: Reason, excused: bool = False) -> MonitorOutput:
+               reason: Reason, excused: bool) -> MonitorOutput:
         """Persistence, nothing learned: a condition is flagged once it has outnumbered
         the other readings by `persistence` samples. Each sample of the pending kind adds
         one count, each other reading (normal or another kind) takes one off, and the

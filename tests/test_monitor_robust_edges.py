@@ -10,6 +10,7 @@ monitor's public state (estimate, covariance, noise estimate) before the sample.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -377,3 +378,104 @@ def test_the_breakaway_settles_while_its_allowance_exceeds_a_tenth_of_sigma() ->
     mon.set_params(mon.params.replace(breakaway_allowance=half))
     out = mon.step(0.01 * (j + 1), 5.68, 3.0, 0.004, True, s + 4e-5)
     assert out.reason == Reason.SETTLING and out.updated is False
+
+
+# --- the tally's hold on readings that only the static-friction allowance excuses -------
+# Default tuning: sigma_k sigma is about 1.2 N here, the rest bound about 4.2 N, so +2 N is
+# above k sigma but within the allowance, and +6 N is beyond the rest bound.
+def _cut(mon: RobustTaskMonitor, n: int, t0: float, s0: float, extra: float = 0.0,
+         speed: float = 0.005) -> tuple[list, float, float]:
+    """n samples of a steady cut (F_n = 2 N, F_t = 5 N + extra) from t0, s0."""
+    outs = []
+    for _ in range(n):
+        t0 += 0.01
+        s0 += speed * 0.01
+        outs.append(mon.step(t0, 5.0 + extra, 2.0, speed, True, s0))
+    return outs, t0, s0
+
+
+def _learned() -> tuple[RobustTaskMonitor, float, float]:
+    mon = robust(mu0=0.5, fc0=4.0)
+    _, t, s = _cut(mon, 400, 0.0, 0.0)  # 2 s at 5 mm/s: past the run-in, the prior learned
+    return mon, t, s
+
+
+def test_in_the_run_in_an_excused_reading_holds_a_pending_bunching() -> None:
+    """The run-in judges against the full allowance (under the prior's wide covariance
+    k sigma is about 7.4 N here, the bound 10.4 N): readings 12 N over the prediction
+    alternate with readings 9 N over it (above k sigma, within the allowance). The 9 N
+    readings hold the count, so the 12 N ones alone reach `persistence`: flagged at the
+    8th of them (sample 15), inside the run-in's first 2 mm; readings 3 N over (under
+    k sigma) cancel them as normal readings do."""
+    mon = robust(mu0=0.5, fc0=4.0, run_in=0.002)
+    flags, t, s = [], 0.0, 0.0
+    for k in range(30):
+        t += 0.01
+        s += 0.005 * 0.01
+        out = mon.step(t, 5.0 + (12.0 if k % 2 == 0 else 9.0), 2.0, 0.005, True, s)
+        assert out.reason in (Reason.RUN_IN, Reason.ANOMALY)
+        flags.append(out.condition)
+    assert flags.index(Condition.BUNCHING) == 14
+    # Readings 3 N over, under k sigma, are normal: they cancel, and nothing is flagged.
+    mon = robust(mu0=0.5, fc0=4.0, run_in=0.002)
+    t, s = 0.0, 0.0
+    for k in range(30):
+        t += 0.01
+        s += 0.005 * 0.01
+        out = mon.step(t, 5.0 + (12.0 if k % 2 == 0 else 3.0), 2.0, 0.005, True, s)
+        assert out.condition == Condition.NORMAL
+
+
+def test_while_a_breakaway_settles_an_excused_reading_holds_a_pending_bunching() -> None:
+    """Seven samples 6 N over the prediction (one short of persistence), a 0.3 s stop with
+    F_t 2 N over it (held at rest), then the restart with F_t still 2 N over: while the
+    breakaway allowance excuses the 2 N the count holds at 7, so the first restarted
+    sample that is itself anomalous (where a twin with persistence 1 flags) is the 8th
+    count and flags at once."""
+    mon, t, s = _learned()
+    outs, t, s = _cut(mon, 7, t, s, extra=6.0)
+    assert [o.condition for o in outs] == [Condition.NORMAL] * 7
+    rest, t, s = _cut(mon, 30, t, s, extra=2.0, speed=0.0)
+    assert all(o.reason == Reason.ANOMALY and o.condition == Condition.NORMAL for o in rest)
+    twin = mon.copy()
+    twin.set_params(replace(mon.params, persistence=1))
+    run, _, _ = _cut(mon, 40, t, s, extra=2.0)
+    twin_run, _, _ = _cut(twin, 40, t, s, extra=2.0)
+    first = [o.condition for o in twin_run].index(Condition.BUNCHING)
+    assert first > 3  # the allowance excused the first few restarted samples
+    assert [o.condition for o in run][:first + 1] == [Condition.NORMAL] * first + [
+        Condition.BUNCHING]
+
+
+def test_a_held_reading_reports_what_it_judged() -> None:
+    """A reading held for a pending bunching is judged, not learned: its prediction and
+    residual are the model's at that sample, its slope the window's, updated False, reason
+    ANOMALY, and nothing is flagged on it."""
+    mon, t, s = _learned()
+    _, t, s = _cut(mon, 3, t, s, extra=6.0)
+    mu, fc = mon.estimate
+    out = mon.step(t + 0.01, 7.0, 2.0, 0.0, True, s)  # at rest: +2 N is within the allowance
+    assert out.condition == Condition.NORMAL and out.reason == Reason.ANOMALY
+    assert out.updated is False
+    assert out.f_t_hat == mu * 2.0 + fc and out.residual == 7.0 - out.f_t_hat
+    assert out.slope == mon.slope and math.isfinite(out.slope)
+    assert (out.mu_hat, out.fc_hat) == (mu, fc)
+
+
+@pytest.mark.parametrize("where", ["run_in", "rest", "settling"])
+def test_a_reading_exactly_at_k_sigma_is_not_excused(where: str) -> None:
+    """Exact arithmetic (the prior predicts 5 N, sigma_k = 0 so k sigma is exactly 0, a 1 N
+    breakaway allowance, persistence 3): two readings 2 N over the prediction make a
+    bunching pending; a reading exactly on the prediction (r = 0 = k sigma) in the run-in,
+    at rest or while the breakaway settles is not excused, so it takes one count off, and
+    the flag comes at the fifth sample, not the fourth."""
+    mon = robust(**{**EXACT, "breakaway_allowance": 1.0, "persistence": 3,
+                    "run_in": 0.01 if where == "run_in" else 0.0})
+    third_speed = 0.0 if where == "rest" else 0.005
+    samples = [(7.0, 0.005), (7.0, 0.005), (5.0, third_speed), (7.0, 0.005), (7.0, 0.005)]
+    t, s, conds = 0.0, 0.0, []
+    for f_t, v in samples:
+        t += 0.01
+        s += v * 0.01
+        conds.append(mon.step(t, f_t, 2.0, v, True, s).condition)
+    assert conds == [Condition.NORMAL] * 4 + [Condition.BUNCHING]
