@@ -17,7 +17,14 @@ import math
 
 import numpy as np
 import pytest
-from mlicut.systems.operator_plan import CutPlan, OperatorPhase, OperatorScript, Pause, _plan_move
+from mlicut.systems.operator_plan import (
+    CutPlan,
+    OperatorPhase,
+    OperatorScript,
+    Pause,
+    _move,
+    _plan_move,
+)
 from mlicut.systems.signals import (
     CMD_F_N,
     CMD_NORMAL_MODE,
@@ -422,9 +429,10 @@ def test_a_second_failure_seen_while_holding_after_the_resume_gets_its_own_resum
 
 
 def test_without_back_off_each_reaction_waits_and_sends_its_own_resume():
-    """backoff 0: abort at 2.0 s, stop 2.3 s until 2.8 s, wait 1 s, resume at 3.8 s (counter
-    1), hold 0.5 s; a second abort at 3.9 s (during that hold) is reacted to at 4.2 s: hold
-    0.5 s, wait 1 s, resume at 5.7 s (counter 2), cut on at 6.2 s."""
+    """backoff 0: abort at 2.0 s, stop 2.3 s until 2.8 s (the cut front: where it stopped),
+    wait 1 s, resume at 3.8 s (counter 1), hold 0.5 s; a second abort at 3.9 s (during that
+    hold) is reacted to at 4.2 s: hold 0.5 s, wait 1 s, resume at 5.7 s (counter 2), cut on
+    at 6.2 s."""
     script = OperatorScript(_react_plan(backoff=0.0))
     rows = _run(script, 6.5, _abort((2.0, 2.5), (3.9, 4.2)))
     assert _changes(rows) == [(0.0, P.TOUCHDOWN), (pytest.approx(0.5), P.CUTTING),
@@ -433,6 +441,9 @@ def test_without_back_off_each_reaction_waits_and_sends_its_own_resume():
                               (pytest.approx(6.2), P.CUTTING)]
     cmd = _by_t(rows)
     assert [cmd[t][1][CMD_RESUME] for t in (3.7, 3.8, 5.6, 5.7)] == [0.0, 1.0, 1.0, 2.0]
+    # Where the cut stopped: 10 mm + 1.25 mm (ramp) + 6.5 mm (cruise) + 1.25 mm (ramp).
+    assert cmd[3.0][0].s_front == pytest.approx(0.019, abs=1e-12)
+    assert cmd[3.0][1][CMD_P][0] == pytest.approx(0.019, abs=1e-12)
 
 
 def test_a_back_off_within_the_tolerance_leaves_nothing_to_return_over():
@@ -442,8 +453,18 @@ def test_a_back_off_within_the_tolerance_leaves_nothing_to_return_over():
     rows = _run(script, 5.0, _abort((2.0, 2.5)))
     assert [p for _, p in _changes(rows)] == [P.TOUCHDOWN, P.CUTTING, P.STOPPED, P.BACKING_OFF,
                                               P.RESUMING, P.CUTTING]
-    # The 1e-9 m back-off takes 2e-5 s (a short move: ramp √(1e-9·0.5/0.005) s).
+    # The 1e-9 m back-off is a short move of two ramps √(1e-9·0.5/0.005) s (0.63 ms in all):
+    # the cut goes on at 2.8 s + 0.63 ms + 1.0 + 0.5 s from 19 mm − 1e-9 m. (A 1e-9 m return
+    # at 0.8 mm/s would take 1.6 ms: a tick 0.8 ms after 4.3 s sees the cut, not a return.)
     assert _changes(rows)[-1] == (pytest.approx(4.31), P.CUTTING)
+    by_t = _by_t(rows)
+    st = by_t[4.3][0]
+    assert st.phase == P.RESUMING and st.s_front == pytest.approx(0.019, abs=1e-12)
+    assert script.step(st, 4.3008, _tlm()).phase == P.CUTTING
+    s0, t_cut = st.s_front - 1e-9, 2.8 + 2 * math.sqrt(1e-9 * 0.5 / 0.005) + 1.5
+    d, v = _move(4.5 - t_cut, 0.5, 0.005, (0.2 - s0) / 0.005)
+    assert by_t[4.5][1][CMD_P][0] == pytest.approx(s0 + d, abs=1e-12)
+    assert by_t[4.5][1][CMD_V][0] == pytest.approx(v, abs=1e-12)
 
 
 def test_a_resume_under_a_held_abort_on_a_tilted_seam_takes_the_robot_s_seam_coordinate():
