@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 from mlicut.monitor.conditions import KIND_OF_CONDITION
 from mlicut.monitor.scoring import Label, events_from_conditions, score
+from mlicut.systems.operator_plan import OperatorPhase
 from mlicut.systems.signals import COLUMNS, INTEGER_COLUMNS, LOGGED_T_SAMPLE
 
 # The layout of log.csv and of the logger's vector: COLUMNS, INTEGER_COLUMNS and
@@ -110,12 +111,20 @@ def first_stop_after(t: np.ndarray, speed: np.ndarray, t0: float, *, threshold: 
 
 
 def anomaly_outcomes(log: dict[str, np.ndarray], labels: Sequence[Label], *,
-                     horizon: float) -> list[dict[str, Any]]:
+                     horizon: float, resume_lag: float = 0.0) -> list[dict[str, Any]]:
     """Per labeled anomaly: cutter travel along the seam (m) and peak true cutting force (N)
     from its onset over `horizon` s (long enough for the ground's stop to arrive), and when
-    the blade stopped."""
+    the blade stopped.
+
+    The travel ends earlier, `resume_lag` s (the uplink's latency) after the ground
+    operator enters RESUMING (column ``operator_phase``) within the horizon: the cut resumed
+    after a recovery passes the onset again, and that is not the anomaly's travel; the robot
+    cannot move on a resume before it arrives. A stall, however long, does not end it: a
+    blade that stops against an anomaly and then breaks through is still travelling
+    through it."""
     t, s = plant_time(log), log["s"]
     f_t_true = -log["f_x_true"]
+    phase = log.get("operator_phase")
     out = []
     for lab in labels:
         i0 = int(np.searchsorted(t, lab.start))
@@ -123,12 +132,19 @@ def anomaly_outcomes(log: dict[str, np.ndarray], labels: Sequence[Label], *,
         if i0 >= len(t):
             continue
         seg = slice(i0, max(i1, i0 + 1))
+        i_travel = max(i1, i0 + 1)
+        if phase is not None:
+            resuming = phase[i0:i_travel] == OperatorPhase.RESUMING
+            entered = np.flatnonzero(resuming[1:] & ~resuming[:-1])
+            if entered.size:
+                t_resume = t[i0 + 1 + int(entered[0])] + resume_lag
+                i_travel = max(min(i_travel, int(np.searchsorted(t, t_resume))), i0 + 1)
         stop = first_stop_after(t, log["s_dot"], lab.start)
         out.append({
             "kind": lab.kind,
             "onset": round(lab.start, 4),
             "end": round(lab.end, 4),
-            "travel_after_onset_m": float(np.max(s[seg]) - s[i0]),
+            "travel_after_onset_m": float(np.max(s[i0:i_travel]) - s[i0]),
             "peak_force_after_onset_N": float(np.max(f_t_true[seg])),
             "stopped_at": stop,
             "stop_delay_s": None if stop is None else round(stop - lab.start, 4),
@@ -136,8 +152,10 @@ def anomaly_outcomes(log: dict[str, np.ndarray], labels: Sequence[Label], *,
     return out
 
 
-def summarize(log: dict[str, np.ndarray], *, horizon: float) -> dict[str, Any]:
-    """Labels, detections, score, abort timing and per-anomaly outcomes of one run."""
+def summarize(log: dict[str, np.ndarray], *, horizon: float,
+              resume_lag: float = 0.0) -> dict[str, Any]:
+    """Labels, detections, score, abort timing and per-anomaly outcomes of one run
+    (`horizon`, `resume_lag` in s: see :func:`anomaly_outcomes`)."""
     t = log["t"]  # monitor sample times: conditions and aborts
     t_plant = plant_time(log)  # when the plant-side columns (truth, motion) were sampled
     labels = labels_from_truth(t_plant, log["truth_kind"])
@@ -158,7 +176,7 @@ def summarize(log: dict[str, np.ndarray], *, horizon: float) -> dict[str, Any]:
         "score": sc.to_dict(),
         "aborts": aborts,
         "first_abort_time": aborts[0]["t"] if aborts else None,
-        "anomalies": anomaly_outcomes(log, labels, horizon=horizon),
+        "anomalies": anomaly_outcomes(log, labels, horizon=horizon, resume_lag=resume_lag),
         "cut_progress_m": float(log["cut_progress"][-1]) if len(t) else 0.0,
         "samples": int(len(t)),
     }

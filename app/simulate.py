@@ -146,7 +146,7 @@ def run_cut(scenario: Scenario, out_dir: Path, *, monitor_enabled: bool = True,
     assert tuple(data) == COLUMNS, "logger layout and COLUMNS disagree"
     if recorder is not None:
         recorder.write(bag, data)
-    summary = summarize(data, horizon=cut.horizon)
+    summary = summarize(data, horizon=cut.horizon, resume_lag=scenario.link.latency)
     summary.update({
         "scenario": scenario.name,
         "scenario_file": scenario.source,
