@@ -132,7 +132,7 @@ def anomaly_outcomes(log: dict[str, np.ndarray], labels: Sequence[Label], *,
         if i0 >= len(t):
             continue
         seg = slice(i0, max(i1, i0 + 1))
-        i_travel = max(i1, i0 + 1)
+        i_travel = seg.stop  # the horizon, unless the operator resumes within it
         if phase is not None:
             resuming = phase[i0:i_travel] == OperatorPhase.RESUMING
             entered = np.flatnonzero(resuming[1:] & ~resuming[:-1])
