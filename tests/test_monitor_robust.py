@@ -545,3 +545,52 @@ def test_with_a_varying_normal_force_mu_and_fc_are_both_learned() -> None:
     mu_ls, fc_ls = np.linalg.lstsq(h, tr["f_t"] + tr["nt"], rcond=None)[0]
     mu, fc = mon.estimate
     assert abs(mu - mu_ls) < 0.05 and abs(fc - fc_ls) < 0.15
+
+
+ENTERED_FC = 6.0  # N: a tape 2 N above the prior's F_c, as in the traces that locked in
+
+
+def _entering_cut(build_up: float) -> dict[str, np.ndarray]:
+    """The blade pressed on the tape at rest for 0.5 s, then a normal cut whose cutting
+    force builds up linearly from 10 % of ENTERED_FC over the first `build_up` of the seam
+    (m) as the blade enters the tape."""
+    tr = trace(8.0, fn=3.0, noise=0.1, seed=3)
+    moving = tr["t"] >= 0.5
+    tr["speed"] = np.where(moving, 0.005, 0.0)
+    tr["s"] = np.where(moving, 0.005 * (tr["t"] - 0.5), 0.0)
+    engaged = 0.1 + 0.9 * np.clip(tr["s"] / build_up, 0.0, 1.0)
+    tr["f_t"] = np.where(moving, MU * np.abs(tr["f_n"]) + ENTERED_FC * engaged,
+                         0.2 * tr["f_n"])
+    return tr
+
+
+def test_a_cutting_force_still_building_up_after_the_shortest_run_in_is_not_learned() -> None:
+    """Independent traces (session 7): F_c built up over the first 0.5-3 mm; learned at the
+    end of a fixed 1 mm run-in, the estimate sat 1.5-3 N low, every sample after it read
+    as BUNCHING and was therefore never learned from: flagged for the rest of the cut."""
+    tr = _entering_cut(0.0025)
+    mon = robust()
+    outs = run(mon, tr)
+    assert not conditions(outs).any()
+    mu, fc = mon.estimate
+    assert abs(mu * 3.0 + fc - (MU * 3.0 + ENTERED_FC)) < 0.15
+    run_in = [s for o, s in zip(outs, tr["s"], strict=True) if o.reason == Reason.RUN_IN]
+    assert 0.0025 < max(run_in) < 0.0045  # beyond the 1 mm run_in, until settled
+    # A run-in fixed at 1 mm (the longest run-in equal to the shortest) locks in.
+    locked = conditions(run(robust(run_in_max=0.001), tr))
+    assert (locked[tr["s"] > 0.004] == Condition.BUNCHING).mean() > 0.9
+
+
+def test_a_settled_start_ends_the_run_in_at_its_shortest() -> None:
+    tr = trace(4.0)
+    outs = run(robust(), tr)
+    run_in = [s for o, s in zip(outs, tr["s"], strict=True) if o.reason == Reason.RUN_IN]
+    assert 0.001 <= max(run_in) < 0.0013
+
+
+def test_a_force_that_never_settles_ends_the_run_in_at_its_longest() -> None:
+    tr = trace(4.0)
+    tr["f_t"] = tr["f_t"] + 2000.0 * tr["s"]  # 2 N/mm: never settles
+    outs = run(robust(run_in_max=0.004), tr)
+    run_in = [s for o, s in zip(outs, tr["s"], strict=True) if o.reason == Reason.RUN_IN]
+    assert 0.0039 < max(run_in) < 0.0041  # run_in_max from the first contact (s = 0.05 mm)
