@@ -138,7 +138,7 @@ class MonitorParams:
     drift_mu: float = param(0.003, unit="1/m", lo=0.0, hi=1e3)
     drift_fc: float = param(0.03, unit="N^2/m", lo=0.0, hi=1e6)
     reference_ratio: float = param(0.005, unit="-", gt=0.0, hi=1.0)
-    drift_margin: float = param(0.5, unit="N", lo=0.0, hi=1000.0)
+    drift_margin: float = param(0.8, unit="N", lo=0.0, hi=1000.0)
     front_tolerance: float = param(0.001, unit="m", lo=0.0, hi=10.0)
     run_in: float = param(0.001, unit="m", lo=0.0, hi=10.0)
     run_in_max: float = param(0.01, unit="m", lo=0.0, hi=10.0)
