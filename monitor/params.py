@@ -77,15 +77,9 @@ class MonitorParams:
         drift_margin: how far the tracker's prediction may rise above the reference's
             (beyond their uncertainty) before a pile-up is flagged (N).
         front_tolerance: the blade within this of the cut front is cutting fresh tape (m).
-        run_in: the shortest run-in, from the first contact (m): the blade engages the
-            tape (it chatters in place, and the cutting force builds up as it enters the
-            tape), so nothing is learned and only a residual above the full allowance is
-            judged. Beyond it the run-in goes on until the force has settled.
-        run_in_max: the longest run-in, from the first contact, however unsettled the
-            force (m).
-        settle_length, settle_tolerance: the force has settled when F_t - mu0 |F_n|,
-            averaged along the seam over the last settle_length (m) and over the last
-            fifth of it, differ by at most settle_tolerance (N).
+        run_in: the first stretch of the seam after the first contact (m): the blade
+            engages the tape (it chatters in place before it breaks through), so nothing
+            is learned and only a residual above the full allowance is judged.
         p0_mu, p0_fc: initial variances of mu (-) and F_c (N^2).
         noise0: initial sensor-noise standard deviation of the residual (N).
         noise_tau: time constant of the online noise estimate (s).
@@ -141,9 +135,6 @@ class MonitorParams:
     drift_margin: float = param(0.8, unit="N", lo=0.0, hi=1000.0)
     front_tolerance: float = param(0.001, unit="m", lo=0.0, hi=10.0)
     run_in: float = param(0.001, unit="m", lo=0.0, hi=10.0)
-    run_in_max: float = param(0.01, unit="m", lo=0.0, hi=10.0)
-    settle_length: float = param(0.001, unit="m", gt=0.0, hi=10.0)
-    settle_tolerance: float = param(0.3, unit="N", lo=0.0, hi=1000.0)
     p0_mu: float = param(0.1, unit="-", gt=0.0, hi=100.0)
     p0_fc: float = param(4.0, unit="N^2", gt=0.0, hi=1e6)
     noise0: float = param(0.1, unit="N", gt=0.0, hi=100.0)

@@ -18,12 +18,9 @@ equations). Per sample, in this order:
    allowance is judged (BUNCHING: a bunching springs the compliant arm back behind its
    front; re-travel itself only lowers F_t) (``behind_front``). The front is the farthest
    position along the seam reached in contact; the position is an input like the contact
-   flag (without it, the speed integrated over time stands in). The run-in is treated
-   the same way (``run_in``): the blade engaging the tape chatters in place before it
-   cuts, and the cutting force builds up as it enters the tape. It lasts the first
-   ``run_in`` of the front after the first contact and beyond it, up to ``run_in_max``,
-   until F_t - mu0 |F_n| has settled: its averages over the last settle_length and the
-   last fifth of it, along the seam, differ by at most ``settle_tolerance``.
+   flag (without it, the speed integrated over time stands in). The run-in, the first
+   ``run_in`` of the front after the first contact, is treated the same way
+   (``run_in``): the blade engaging the tape chatters in place before it cuts.
 5. At rest (speed < slow_motion_threshold): only a residual above sigma_k sigma plus the
    static-friction allowance counts (a blade stalled against an obstruction, with the
    controller pushing); a deliberate stop lowers F_t and is never flagged.
@@ -83,7 +80,7 @@ class RobustTaskMonitor(TaskMonitor):
     __slots__ = (
         "_rp", "_ref", "_noise_var", "_e_prev", "_rest_since", "_t_restart",
         "_front", "_pending", "_count", "_s_last", "_rejoin", "_flagged", "_bound",
-        "_run_in_end", "_run_in_cap", "_run_in_done", "_y_fast", "_y_slow",
+        "_run_in_end",
     )
 
     def reinitialize(self) -> None:
@@ -105,9 +102,6 @@ class RobustTaskMonitor(TaskMonitor):
         self._flagged = Condition.NORMAL
         self._bound = math.nan
         self._run_in_end = math.nan  # set at the first contact
-        self._run_in_cap = math.nan
-        self._run_in_done = False
-        self._y_fast = self._y_slow = math.nan
 
     def _apply_params(self, p: MonitorParams) -> None:
         super()._apply_params(p)
@@ -196,10 +190,9 @@ class RobustTaskMonitor(TaskMonitor):
             return self._quiet(f_hat, r, slope, Reason.NO_CONTACT)
         if math.isnan(self._run_in_end):
             self._run_in_end = s + p.run_in
-            self._run_in_cap = s + max(p.run_in, p.run_in_max)
         at_front = self._at_front(s, moving)
         sigma = self.prediction_sigma(f_n)
-        if not at_front or self._running_in(f_t, fa, ds):
+        if not at_front or self._front < self._run_in_end:
             # Re-travelling the cut slot meets friction only, F_t below the prediction; the
             # blade engaging the tape at the first contact chatters in place, F_t swinging
             # by several N either way before it breaks through. Neither is judged as
@@ -272,31 +265,6 @@ class RobustTaskMonitor(TaskMonitor):
             return False
         if moving and s > self._front:
             self._front = s
-        return True
-
-    def _running_in(self, f_t: float, fa: float, ds: float) -> bool:
-        """Whether the blade at the front is still running in (step 4), after `ds` (m) of
-        fresh cut. A learned estimate of a force still building up as the blade enters the
-        tape (independent traces: 0.5-3 mm) reads the rest of the cut as BUNCHING, and a
-        flagged sample is not learned from, so it never recovers: the run-in lasts until
-        the force has settled, not a fixed length."""
-        if self._run_in_done:
-            return False
-        p = self._rp
-        y = f_t - p.mu0 * fa  # the cutting force's part that F_n does not explain
-        if math.isnan(self._y_fast):
-            self._y_fast = self._y_slow = y
-        else:
-            # Averages along the seam, not in time: chatter in place does not settle it.
-            self._y_fast += min(1.0, 5.0 * ds / p.settle_length) * (y - self._y_fast)
-            self._y_slow += min(1.0, ds / p.settle_length) * (y - self._y_slow)
-        if self._front < self._run_in_end:
-            return True
-        # A rise of g N/m lags the slow average 0.8 g settle_length behind the fast one.
-        if (abs(self._y_fast - self._y_slow) <= p.settle_tolerance
-                or self._front >= self._run_in_cap):
-            self._run_in_done = True
-            return False
         return True
 
     def _reanchor(self) -> None:
