@@ -41,14 +41,38 @@ def _write_trace(path, cols, n=None):
     return path
 
 
-@pytest.fixture(scope="module")
-def traced(tmp_path_factory):
-    """A domain trace with anomalies, and a NaN sample and a 1e308 force in it."""
-    d = tmp_path_factory.mktemp("stream")
-    tr = draw_trace(6, "eval")  # events and merges with both monitors (checked below)
+def _with_bad_samples(tr) -> dict[str, np.ndarray]:
     cols = {k: np.array(v, dtype=float) for k, v in tr.columns.items()}
     cols["f_t"][300] = np.nan
     cols["f_n"][301] = 1e308
+    return cols
+
+
+def _crosses_chunks(cols: dict[str, np.ndarray], estimator: str) -> bool:
+    """Whether the monitor's events on `cols` include one longer than 7 samples and one
+    merged across NORMAL samples: what the streamed replay must carry over chunk borders."""
+    t = cols["t"]
+    run = run_monitor(MonitorParams(estimator=estimator), t, cols["f_t"], cols["f_n"],
+                      cols["speed"], cols["in_contact"] > 0.5, cols["s"])
+    spans = [(t >= e.start) & (t <= e.end)
+             for e in events_from_conditions(t, run.condition, merge_gap=0.5)]
+    return (any(np.count_nonzero(m) > 7 for m in spans)
+            and any(np.any(run.condition[m] == 0) for m in spans))
+
+
+@pytest.fixture(scope="module")
+def traced(tmp_path_factory):
+    """A domain trace with anomalies, and a NaN sample and a 1e308 force in it: the first
+    evaluation seed whose events cross chunk borders and merge with both monitors (a fixed
+    seed stopped doing so when the detector's tuning changed)."""
+    d = tmp_path_factory.mktemp("stream")
+    for seed in range(50):
+        tr = draw_trace(seed, "eval")
+        cols = _with_bad_samples(tr)
+        if _crosses_chunks(cols, "robust") and _crosses_chunks(cols, "paper"):
+            break
+    else:
+        raise AssertionError("no evaluation trace among seeds 0-49 exercises the chunking")
     path = _write_trace(d / "trace.csv", cols)
     labels = d / "labels.csv"
     write_labels(labels, tr.labels)
