@@ -80,7 +80,7 @@ class RobustTaskMonitor(TaskMonitor):
     __slots__ = (
         "_rp", "_ref", "_noise_var", "_e_prev", "_rest_since", "_t_restart",
         "_front", "_pending", "_count", "_s_last", "_rejoin", "_flagged", "_bound",
-        "_run_in_end",
+        "_run_in_end", "_t_bunching",
     )
 
     def reinitialize(self) -> None:
@@ -102,6 +102,7 @@ class RobustTaskMonitor(TaskMonitor):
         self._flagged = Condition.NORMAL
         self._bound = math.nan
         self._run_in_end = math.nan  # set at the first contact
+        self._t_bunching = -math.inf  # time of the last BUNCHING reading
 
     def _apply_params(self, p: MonitorParams) -> None:
         super()._apply_params(p)
@@ -303,7 +304,12 @@ class RobustTaskMonitor(TaskMonitor):
         resting ones 3-4.5 N above, under the 4.4 N rest bound) cancelled its moving
         samples, and the bunching was never flagged."""
         self._e_prev = math.nan
-        if excused and found == Condition.NORMAL and self._pending == Condition.BUNCHING:
+        if found == Condition.BUNCHING:
+            self._t_bunching = self._t_last
+        if self._pending == Condition.BUNCHING and (
+                (excused and found == Condition.NORMAL)
+                or (found in (Condition.SLIDING, Condition.TEARING)
+                    and self._t_last - self._t_bunching <= self._rp.release_time)):
             # The count holds; nothing is flagged on a reading that is not itself anomalous.
             return self._out(Condition.NORMAL, f_hat, r, slope, False, Reason.ANOMALY)
         if found == self._pending and found != Condition.NORMAL:

@@ -440,16 +440,22 @@ def test_isolated_outliers_one_sample_in_three_are_not_a_condition() -> None:
 def test_the_tally_switches_kind_only_after_the_pending_count_has_run_out(k: int) -> None:
     """k BUNCHING samples, then a sustained slide: the first k - 1 sliding samples take the
     bunching's count down to 1, the k-th makes SLIDING pending, and it is flagged at the
-    (k + persistence - 1)-th sliding sample, not earlier or later."""
+    (k + persistence - 1)-th sliding sample, not earlier or later. (With release_time 0;
+    by default the slide's first release_time after the last bunching reading holds the
+    count, as a stall's release would, and the same tally follows.)"""
     tr = trace(12.0)
     i0 = int(np.searchsorted(tr["t"], 6.0))
     tr["f_t"][i0:i0 + k] += 5.0
     tr["f_t"][i0 + k:] -= 5.0
-    cond = conditions(run(robust(), tr))
     p = MonitorParams(estimator="robust").persistence
+    cond = conditions(run(robust(release_time=0.0), tr))
     flagged = np.flatnonzero(cond)
     assert flagged.size and cond[flagged[0]] == Condition.SLIDING
     assert flagged[0] - (i0 + k) + 1 == k + p - 1
+    held = conditions(run(robust(), tr))
+    flagged = np.flatnonzero(held)
+    assert flagged.size and held[flagged[0]] == Condition.SLIDING
+    assert abs(flagged[0] - (i0 + k) + 1 - (k + p - 1) - round(0.5 / DT)) <= 1
 
 
 def test_every_output_reports_what_it_judged() -> None:
@@ -545,3 +551,60 @@ def test_with_a_varying_normal_force_mu_and_fc_are_both_learned() -> None:
     mu_ls, fc_ls = np.linalg.lstsq(h, tr["f_t"] + tr["nt"], rcond=None)[0]
     mu, fc = mon.estimate
     assert abs(mu - mu_ls) < 0.05 and abs(fc - fc_ls) < 0.15
+
+
+def _stick_slip(cycles: int, *, slip_drop: float = 4.0) -> dict[str, np.ndarray]:
+    """8 s of a normal cut at 1 mm/s, then a stick-slipping bunching under slow force
+    control: per cycle the blade sticks 0.25 s at rest while F_t climbs from 1.5 to 5 N
+    above the prediction (over the 4.3 N rest bound for its last 5 samples only), then slips
+    0.15 s forward at 6 mm/s with F_t `slip_drop` N below it."""
+    tr = trace(8.0, speed=0.001)
+    t0, s0 = float(tr["t"][-1]), float(tr["s"][-1])
+    stick, slip = np.linspace(1.5, 5.0, 25), np.ones(15)
+    v = np.concatenate([np.concatenate([np.zeros(25), np.full(15, 0.006)])] * cycles)
+    extra = np.concatenate([np.concatenate([stick, -slip_drop * slip])] * cycles)
+    t = t0 + DT * np.arange(1, v.size + 1)
+    s = s0 + np.cumsum(v) * DT
+    f_n = 3.0 + 0.05 * np.sin(2 * np.pi * t / 5.0)
+    rng = np.random.default_rng(11)
+    for key, new in (("t", t), ("f_n", f_n), ("speed", v), ("s", s),
+                     ("f_t", MU * f_n + FC + extra),
+                     ("nt", rng.normal(0, 0.1, t.size)), ("nn", rng.normal(0, 0.1, t.size))):
+        tr[key] = np.concatenate([tr[key], new])
+    return tr
+
+
+def test_the_slips_of_a_stick_slipping_bunching_are_its_release_not_sliding() -> None:
+    """Evaluation seed 11, trial 3 (in the loop; slow force control): in a bunching the
+    blade stuck while F_t climbed 5-8 N above the prediction, then jumped forward with F_t
+    4-6 N below it; the slips read as SLIDING took the bunching's count down, the pending
+    kind swung between the two, and neither was ever flagged."""
+    tr = _stick_slip(8)
+    cond = conditions(run(robust(), tr))
+    assert not cond[tr["t"] <= 8.0].any()
+    assert Condition.BUNCHING in cond[tr["t"] > 8.0]
+    assert Condition.SLIDING not in cond
+    # Without the hold (a slip is sliding however soon after the stall) the bunching is
+    # never flagged as one.
+    assert Condition.BUNCHING not in conditions(run(robust(release_time=0.0), tr))
+
+
+def test_a_slip_longer_after_the_last_bunching_reading_than_release_time_is_sliding() -> None:
+    """The hold lasts release_time after the last BUNCHING reading: a real slip that
+    follows a pending bunching (here: two stall cycles, then 2 s of a 4 N drop at speed)
+    is flagged SLIDING once it has outlasted it."""
+    tr = _stick_slip(2)
+    t_stall = float(tr["t"][tr["speed"] == 0.0][-1])  # the last BUNCHING reading's time
+    t_end, s_end = float(tr["t"][-1]), float(tr["s"][-1])
+    t = t_end + DT * np.arange(1, 201)
+    s = s_end + 0.006 * (t - t_end)
+    f_n = 3.0 + 0.05 * np.sin(2 * np.pi * t / 5.0)
+    for key, new in (("t", t), ("f_n", f_n), ("speed", np.full(t.size, 0.006)), ("s", s),
+                     ("f_t", MU * f_n + FC - 4.0), ("nt", np.zeros(t.size)),
+                     ("nn", np.zeros(t.size))):
+        tr[key] = np.concatenate([tr[key], new])
+    cond = conditions(run(robust(), tr))
+    sliding = tr["t"][cond == Condition.SLIDING]
+    # Held for release_time (0.5 s), then the count unwinds and SLIDING builds (8 + 8
+    # samples).
+    assert sliding.size and t_stall + 0.5 < sliding[0] < t_stall + 0.5 + 0.2
