@@ -32,8 +32,9 @@ equations). Per sample, in this order:
    A condition is flagged once its samples outnumber the other readings by
    ``persistence`` (each other reading takes one count off, so a stick-slipping bunching
    still adds up; a reading above sigma_k sigma that only the static-friction allowance
-   excuses neither adds to nor takes from a pending BUNCHING); while it is pending the
-   estimator does not learn (so an onset is not absorbed).
+   excuses, and a SLIDING/TEARING reading within ``release_time`` of a BUNCHING reading
+   (the release of a stall), neither add to nor take from a pending BUNCHING); while it is
+   pending the estimator does not learn (so an onset is not absorbed).
 7. NORMAL: the tracker and the reference update (random-walk Kalman filters whose process
    noise is proportional to the length of fresh tape cut since the last update: the
    material varies along the seam, not with time), unless the breakaway is still settling
@@ -302,7 +303,14 @@ class RobustTaskMonitor(TaskMonitor):
         normal, the stalls of a blade stick-slipping through a bunching under slow force
         control (development seed 0, trial 3: moving samples 5-7 N above the prediction,
         resting ones 3-4.5 N above, under the 4.4 N rest bound) cancelled its moving
-        samples, and the bunching was never flagged."""
+        samples, and the bunching was never flagged.
+
+        A SLIDING or TEARING reading within `release_time` of the last BUNCHING reading
+        holds a pending BUNCHING too: the blade jumping forward when a stall lets go reads
+        far below the prediction without any loss of cutting force (evaluation seed 11,
+        trial 3, slow force control: stall peaks 5-8 N above, slips 4-6 N below, the
+        pending kind swinging between the two and never flagged). A real slip is judged
+        once it has outlasted the hold."""
         self._e_prev = math.nan
         if found == Condition.BUNCHING:
             self._t_bunching = self._t_last
