@@ -625,7 +625,9 @@ def execute(fn: Callable[[dict[str, Any]], Any], tasks: Sequence[dict[str, Any]]
         # spawn: a fresh interpreter per worker; forking a parent that may hold threads
         # (Dask, matplotlib) or a Drake context is not safe.
         with ProcessPoolExecutor(max_workers=min(n, len(tasks)) or 1,
-                                 mp_context=mp.get_context("spawn")) as pool:
+                                 mp_context=mp.get_context("spawn"),
+                                 initializer=exit_with_parent,
+                                 initargs=(os.getpid(),)) as pool:
             futs = {pool.submit(call, t): t["index"] for t in tasks}
             for fut in as_completed(futs):
                 try:
@@ -634,6 +636,23 @@ def execute(fn: Callable[[dict[str, Any]], Any], tasks: Sequence[dict[str, Any]]
                     res = _lost(tasks, futs[fut], e)
                 collect(res)
     return [results[k] for k in sorted(results)]
+
+
+def exit_with_parent(parent: int, period: float = 0.5) -> None:
+    """Pool-worker initializer: end this worker once `parent` (a pid) is gone.
+
+    A campaign stopped by SIGTERM or SIGKILL dies without shutting its pool down, and its
+    spawn workers, orphaned, ran on for an hour (session 7), finishing trials into an
+    output folder a newer run may be using. Polling the parent's pid every `period` s (s)
+    works wherever `os.getppid` does, unlike Linux's PR_SET_PDEATHSIG."""
+    import threading
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(period)
+        os._exit(1)  # no cleanup: the parent that would collect anything is gone
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
 
 
 def _lost(tasks: Sequence[dict[str, Any]], index: int, e: BaseException) -> TrialFailure:
