@@ -643,7 +643,7 @@ def exit_with_parent(parent: int, period: float = 0.5) -> None:
 
     A campaign stopped by SIGTERM or SIGKILL dies without shutting its pool down, and its
     spawn workers, orphaned, ran on for an hour (session 7), finishing trials into an
-    output folder a newer run may be using. Polling the parent's pid every `period` s (s)
+    output folder a newer run may be using. Polling the parent's pid every `period` (s)
     works wherever `os.getppid` does, unlike Linux's PR_SET_PDEATHSIG."""
     import threading
 
