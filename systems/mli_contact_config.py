@@ -79,8 +79,13 @@ class MaterialParams:
             arm's own damping, the controller's kd_plane, adds to it). At 150 N·s/m the
             blade chattered at ±25 mm/s wherever the WAM's mass along the seam is below
             ≈ 0.15 kg (the right seam: every campaign trial there read as false SLIDING or
-            TEARING from the first millimetre); 80 is stable down to ≈ 0.1 kg, and the
-            arm's damping keeps the stuck bristle from ringing.
+            TEARING from the first millimetre). At 80 the WAM still chattered at 250 Hz
+            along the right seam (apparent mass 0.20 kg along the cut, against 0.24–0.55 kg
+            on the left seam and 0.37 kg on the top one), ṡ swinging ±40 mm/s every 2 ms,
+            in 19 of 22 right-seam trials (none elsewhere) of
+            evaluation seeds 9, 12 and 13, so that the monitor aborted every resume of two
+            of them. 20 keeps stick_damping·h/m at 0.1 there; the arm's own damping and
+            the controller's kd_plane keep the stuck bristle from ringing.
         normal_stiffness: MLI normal stiffness (N/m); soft: 3 N presses ≈ 1 mm.
         normal_damping: MLI normal damping (N·s/m).
         tape_stiffness: pull-back stiffness of the tape over the hooked blade, tension
@@ -110,7 +115,7 @@ class MaterialParams:
     static_ratio: float = _const(1.3, "-", lo=1.0)
     stick_velocity: float = _const(1.0e-3, "m/s", gt=0.0)
     stick_stiffness: float = _const(1.0e5, "N/m", gt=0.0, hi=MAX_BARRIER_STIFFNESS)
-    stick_damping: float = _const(80.0, "N*s/m", lo=0.0)
+    stick_damping: float = _const(20.0, "N*s/m", lo=0.0)
     normal_stiffness: float = _const(3.0e3, "N/m", gt=0.0, hi=MAX_BARRIER_STIFFNESS)
     normal_damping: float = _const(30.0, "N*s/m", lo=0.0)
     tape_stiffness: float = _const(1.5e3, "N/m", gt=0.0, hi=MAX_BARRIER_STIFFNESS)

@@ -22,6 +22,7 @@ from mlicut.diagrams.scenario import load_scenario
 from mlicut.monitor import MonitorParams
 from mlicut.monitor.robust import make_monitor
 from mlicut.run_log import labels_from_truth, read_log
+from mlicut.simulate import JSON_DIGITS
 from mlicut.systems.signals import COLUMNS, MONITOR_COLUMNS
 
 PRIOR_S = 3.0  # s: scoring's window before a label in which a detection counts (score())
@@ -196,8 +197,10 @@ def test_summary_json_fields_and_units(default_run):
         # the peak of the true cutting force -f_x in N after the onset.
         assert 0.0 <= a["travel_after_onset_m"] < 0.01
         i0 = int(np.searchsorted(log["t_log"], lab.start))
-        assert a["peak_force_after_onset_N"] >= -log["f_x_true"][i0]
-        assert a["peak_force_after_onset_N"] <= -log["f_x_true"].min() + 1e-9
+        # summary.json keeps JSON_DIGITS decimals: either bound may be off by half the last.
+        half = 0.5 * 10.0 ** -JSON_DIGITS
+        assert a["peak_force_after_onset_N"] >= -log["f_x_true"][i0] - half
+        assert a["peak_force_after_onset_N"] <= -log["f_x_true"].min() + half
 
 
 def test_the_default_scenario_has_no_false_positive(default_run):

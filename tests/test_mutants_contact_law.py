@@ -34,6 +34,9 @@ def _seam() -> Seam:
 
 
 def _uniform(**kw) -> MaterialParams:
+    """A seam without drift; the bristle damped at 80 N·s/m (not the default), so that
+    d_st·ṡ = 0.4 N at 5 mm/s and the hand-computed forces below stay round numbers."""
+    kw.setdefault("stick_damping", 80.0)
     return MaterialParams(mu_k_amplitude=0.0, F_c_amplitude=0.0, **kw)
 
 
@@ -113,9 +116,11 @@ def test_compression_spring_damper_pushes_and_never_pulls():
     (f,) = _ticks(law, law.initial_state(), 1, 0.1, z=-2e-3, zd=-0.01)
     assert f[2] == pytest.approx(m.normal_stiffness * 2e-3 + m.normal_damping * 0.01, rel=1e-12)
     # Rising fast out of the MLI: k·depth − d·ż < 0 is clipped to 0, still in contact: no
-    # friction on F_n = 0, but the tape still resists (the bristle's first tick, 0.9 N).
+    # friction on F_n = 0, but the tape still resists (the bristle's first tick).
     (f,) = _ticks(law, law.initial_state(), 1, 0.1, z=-1e-3, zd=0.2, sd=0.005)
-    assert f[2] == 0.0 and f[0] == pytest.approx(-0.9, rel=1e-12)
+    first_tick = (m.stick_stiffness * H + m.stick_damping) * 0.005
+    assert first_tick > 0.5  # below the tape's limit, which is not what is tested here
+    assert f[2] == 0.0 and f[0] == pytest.approx(-first_tick, rel=1e-12)
     (f,) = _ticks(law, law.initial_state(), 1, 0.1, z=0.0, sd=0.005)  # on the surface: none
     assert f == [0.0, 0.0, 0.0]
 

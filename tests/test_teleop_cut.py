@@ -194,3 +194,23 @@ def test_controller_and_monitor_read_the_same_noisy_biased_sensor():
     for t_m, f_t, f_n in zip(col["t"], col["f_t"], col["f_n"], strict=True):
         held = measured[round(t_m / PLANT_STEP)]
         assert (f_t, f_n) == (-held[0], held[2]), t_m
+
+
+def test_right_seam_cut_does_not_chatter(tmp_path: Path):
+    """Along the right seam the WAM's blade is light along the cut (about 0.2 kg apparent
+    mass): with the bristle damped at 80 N·s/m, acting one tick late, the blade chattered at
+    250 Hz (ṡ swinging ±40 mm/s every 2 ms, F_t by 7 N) in 19 of 22 right-seam campaign
+    trials (evaluation seeds 9, 12, 13), and the monitor aborted every resume of two of them.
+    Reproduced with trial 17 of seed 13's tape (a force-controlled tension cut; the default
+    tape did not chatter here). Steady cutting: the 100 Hz speed changes by well
+    under 1 mm/s from sample to sample."""
+    sc = short_scenario(anomalies=())
+    sc = replace(sc, cut=replace(sc.cut, seam="right", strategy="tension", force_control=True),
+                 material=replace(sc.material, mu_k_mean=0.584, F_c_mean=5.512,
+                                  mu_k_amplitude=0.056, F_c_amplitude=0.639))
+    sc = sc.with_duration(9.0)
+    log = run_cut(sc, tmp_path, record=False).log
+    cutting = (log["t"] > 6.0) & (np.abs(log["f_n"]) > 1.0)
+    assert cutting.sum() > 200, "the blade never cut"
+    dv = np.abs(np.diff(log["s_dot"]))[cutting[1:]]
+    assert np.median(dv) < 1e-3, f"chatter: median |Δṡ| {np.median(dv) * 1e3:.1f} mm/s"
