@@ -57,8 +57,9 @@ ramp over `ramp` seconds if gradual) and active on [onset, onset + duration):
   default 1).
 
 Ground truth (`anomaly_truth`): [scored kind (the monitor's Condition code), mechanism code per
-MECHANISM_CODES], from the first active anomaly in schedule order, except that an active hard
-obstruction outranks an active bunching or sinking (all three score as BUNCHING).
+MECHANISM_CODES], from the active anomaly that began last (equal onsets: the first in schedule
+order), except that an active hard obstruction outranks an active bunching or sinking (all
+three score as BUNCHING); see `_names_the_truth`.
 
 Cut progress is the cut front: the furthest point cut. A stretch slid over during slipping or
 tearing is not cut, but once cutting resumes beyond it the front jumps to the blade.
@@ -90,6 +91,29 @@ I_TRUTH = 4
 I_ONSET0 = 5
 
 Rows3 = tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]
+
+
+_PILE_UPS = ("bunching", "sinking")
+
+
+def _names_the_truth(kind: str, t_on: float, held: str, held_on: float) -> bool:
+    """Whether an active anomaly of `kind`, begun at t_on (s), takes the ground truth from
+    the active one of kind `held`, begun at held_on (s) and earlier in the schedule.
+
+    The latest onset names the truth: it is what changed the force the monitor sees. A slip
+    or a tear that begins during a long pile-up stops the cutting (F_c lost, no progress),
+    and a truth that kept naming the pile-up hid it: the monitor's SLIDING or TEARING
+    flags on it were scored as false alarms, and the slip itself was never labelled
+    (nearly every false positive of evaluation seeds 6-8 and 10-15 was one). A hard
+    obstruction outranks a pile-up either way (the same scored kind, BUNCHING): a wire met
+    during a pile-up would else vanish from the campaign's count of hard obstructions, and
+    a pile-up that begins at a wire does not make the wire go away. Equal onsets keep the
+    schedule's order."""
+    if kind == "hard_obstruction" and held in _PILE_UPS:
+        return True
+    if held == "hard_obstruction" and kind in _PILE_UPS:
+        return False
+    return t_on > held_on
 
 
 def _smooth_profile(rng: np.random.Generator, n: int, ds: float, corr: float) -> np.ndarray:
@@ -308,6 +332,7 @@ class ContactLaw:
         k_bar = 0.0
         s_bar = 0.0
         truth_i = -1
+        truth_on = -math.inf
         n_a = self._n_anom
         for i in range(n_a):
             kind, dur, mag, gradual, ramp, at = self._anom[i]
@@ -319,11 +344,8 @@ class ContactLaw:
             if not t_on <= t < t_on + dur:
                 continue
             e = min(1.0, (t - t_on) / ramp) if gradual else 1.0
-            if truth_i < 0 or (kind == "hard_obstruction"
-                               and self._anom[truth_i][0] in ("bunching", "sinking")):
-                # A wire met during a pile-up is the truth's mechanism (the same scored
-                # kind): else it vanishes from the campaign's count of hard obstructions.
-                truth_i = i
+            if truth_i < 0 or _names_the_truth(kind, t_on, self._anom[truth_i][0], truth_on):
+                truth_i, truth_on = i, t_on
             if kind == "bunching":
                 bunch += e * mag
             elif kind == "sinking":

@@ -656,7 +656,7 @@ def test_a_pending_progress_anomaly_does_not_hide_a_later_one():
                 AnomalySpec("bunching", at=0.05, duration=1.0, magnitude=2.0)])
     internal = law.initial_state()
     f = _ticks(law, internal, 40, 0.1, sd=0.005)[-1]
-    assert internal[I_TRUTH] == 2.0
+    assert internal[I_TRUTH] == 3.0  # the third began last
     assert internal[I_ONSET0:I_ONSET0 + 3] == [math.inf, 0.0, pytest.approx(0.002)]
     assert f[0] == pytest.approx(-(5.5 + 3.0), rel=1e-12)
 
@@ -735,3 +735,45 @@ def test_a_saturated_bristle_at_rest_sticks_again(sd):
     assert internal[I_SLIDING] == 1.0
     (f,) = _ticks(law, internal, 1, 0.1, sd=0.0, t0=0.1)
     assert internal[I_SLIDING] == 0.0 and f[0] == pytest.approx(-math.copysign(lim, sd))
+
+
+def test_a_slip_during_a_pile_up_names_the_truth_while_it_lasts():
+    """A slip that begins inside a long pile-up is the truth from its onset to its end, and
+    the pile-up again after it (the truth of the first active anomaly in schedule order hid
+    such slips: their SLIDING flags were scored as false alarms)."""
+    law = _law([AnomalySpec("bunching", start=0.0, duration=1.0, magnitude=1.0),
+                AnomalySpec("slipping", start=0.2, duration=0.3)])
+    internal = law.initial_state()
+    seen = []
+    for k in range(900):
+        _ticks(law, internal, 1, 0.1 + 5e-6 * k, sd=0.005, t0=k * H)
+        seen.append(law.truth(internal[I_TRUTH])[0])
+    kinds = np.array(seen)
+    t = (np.arange(900) + 1) * H  # each tick's time
+    assert np.all(kinds[t < 0.2 - 1e-9] == Condition.BUNCHING)
+    assert np.all(kinds[(t >= 0.2 + 1e-9) & (t < 0.5 - 1e-9)] == Condition.SLIDING)
+    assert np.all(kinds[t >= 0.5 + 1e-9] == Condition.BUNCHING)
+
+
+@pytest.mark.parametrize("wire_first_in_schedule", [True, False])
+@pytest.mark.parametrize("wire_begins_first", [True, False])
+def test_a_wire_outranks_a_pile_up_whichever_began_first(wire_first_in_schedule,
+                                                           wire_begins_first):
+    wire = AnomalySpec("hard_obstruction", start=0.0 if wire_begins_first else 0.1,
+                       duration=1.0, magnitude=1.0e4)
+    pile = AnomalySpec("bunching", start=0.1 if wire_begins_first else 0.0, duration=1.0,
+                       magnitude=1.0)
+    law = _law([wire, pile] if wire_first_in_schedule else [pile, wire])
+    internal = law.initial_state()
+    _ticks(law, internal, 200, 0.1)
+    assert law.truth(internal[I_TRUTH]) == [float(Condition.BUNCHING),
+                                            float(MECHANISM_CODES["hard_obstruction"])]
+
+
+def test_equal_onsets_keep_the_schedule_order():
+    law = _law([AnomalySpec("tearing", start=0.1, duration=1.0),
+                AnomalySpec("slipping", start=0.1, duration=1.0)])
+    internal = law.initial_state()
+    _ticks(law, internal, 200, 0.1)
+    assert law.truth(internal[I_TRUTH]) == [float(Condition.TEARING),
+                                            float(MECHANISM_CODES["tearing"])]
