@@ -104,7 +104,7 @@ def _names_the_truth(kind: str, t_on: float, held: str, held_on: float) -> bool:
     or a tear that begins during a long pile-up stops the cutting (F_c lost, no progress),
     and a truth that kept naming the pile-up hid it: the monitor's SLIDING or TEARING
     flags on it were scored as false alarms, and the slip itself was never labelled
-    (nearly every false positive of evaluation seeds 6-8 and 10-15 was one). A hard
+    (22 of the 23 SLIDING/TEARING false alarms of evaluation seeds 6-8 and 10-15). A hard
     obstruction outranks a pile-up either way (the same scored kind, BUNCHING): a wire met
     during a pile-up would else vanish from the campaign's count of hard obstructions, and
     a pile-up that begins at a wire does not make the wire go away. Equal onsets keep the
