@@ -737,7 +737,7 @@ def run_trial(task: dict[str, Any]) -> TrialResult:
     mech = log["truth_mechanism"].astype(int)
     hard_code = MECHANISM_CODES["hard_obstruction"]
     labels = []
-    for lab in labels_from_truth(t, log["truth_kind"]):
+    for lab in labels_from_truth(t, log["truth_kind"], mech):
         i0 = min(int(np.searchsorted(t, lab.start)), len(t) - 1)
         i1 = max(i0 + 1, int(np.searchsorted(t, lab.end, side="right")))
         labels.append(TrialLabel(lab.kind, lab.start, lab.end, "hard_obstruction"

@@ -82,9 +82,44 @@ def plant_time(log: dict[str, np.ndarray]) -> np.ndarray:
     return log["t_log"] if "t_log" in log else log["t"]
 
 
-def labels_from_truth(t: np.ndarray, truth_kind: np.ndarray) -> list[Label]:
-    """The ground-truth anomalies of a run as scoring labels (the simulation's 'video')."""
-    return [Label(KIND_OF_CONDITION[k], start, end) for k, start, end in runs(t, truth_kind)]
+def labels_from_truth(t: np.ndarray, truth_kind: np.ndarray,
+                      truth_mechanism: np.ndarray | None = None) -> list[Label]:
+    """The ground-truth anomalies of a run as scoring labels (the simulation's 'video').
+
+    The truth names one anomaly at a time, the one that began last (a slip inside a long
+    pile-up, then the pile-up again). With `truth_mechanism`, an anomaly interrupted that
+    way stays one label: a run that resumes, right after the interruption, the kind and
+    mechanism the interrupted run ended with extends it over the interruption, whose own
+    label stays (labels then overlap). Without that, the pile-up's first part, often too
+    young to be flagged before the slip, would score as a missed anomaly of its own."""
+    if truth_mechanism is None:
+        return [Label(KIND_OF_CONDITION[k], start, end) for k, start, end in runs(t, truth_kind)]
+    t = np.asarray(t, dtype=float)
+    if len(t) == 0:
+        return []
+    kind = np.asarray(truth_kind).astype(int)
+    mech = np.asarray(truth_mechanism).astype(int)
+    change = np.flatnonzero(np.diff(kind)) + 1
+    starts = np.concatenate(([0], change))
+    ends = np.concatenate((change, [len(kind)]))  # exclusive sample indices
+    # [kind, first index, end index (exclusive), mechanism at its last sample]
+    found: list[list[int]] = []
+    for a, b in zip(starts, ends, strict=True):
+        k = int(kind[a])
+        if k == 0:
+            continue
+        prev = found[-1] if found else None
+        if prev is not None and prev[2] == a:
+            # Right after another label: does this one resume what that one interrupted?
+            resumed = next((q for q in found[:-1] if q[2] == prev[1] and q[0] == k
+                            and q[3] == int(mech[a])), None)
+            if resumed is not None:
+                resumed[2], resumed[3] = int(b), int(mech[b - 1])
+                continue
+        found.append([k, int(a), int(b), int(mech[b - 1])])
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    return [Label(KIND_OF_CONDITION[k], float(t[a]), float(t[b - 1] + dt))
+            for k, a, b, _ in found]
 
 
 STOP_HOLD = 0.5  # s a blade must stay below 1 mm/s to count as stopped (not a brief stall)
@@ -158,7 +193,7 @@ def summarize(log: dict[str, np.ndarray], *, horizon: float,
     (`horizon`, `resume_lag` in s: see :func:`anomaly_outcomes`)."""
     t = log["t"]  # monitor sample times: conditions and aborts
     t_plant = plant_time(log)  # when the plant-side columns (truth, motion) were sampled
-    labels = labels_from_truth(t_plant, log["truth_kind"])
+    labels = labels_from_truth(t_plant, log["truth_kind"], log.get("truth_mechanism"))
     events = events_from_conditions(t, log["condition"].astype(int))
     sc = score(events, labels)
     abort_rises = np.flatnonzero(np.diff(np.concatenate(([0.0], log["abort"]))) > 0.5)
