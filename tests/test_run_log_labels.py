@@ -9,7 +9,8 @@ from mlicut.run_log import labels_from_truth
 from mlicut.systems.mli_contact_config import MECHANISM_CODES
 
 B, T, S = 1, 2, 3  # truth_kind codes: bunching, tearing, sliding
-PILE, SLIP, WIRE = (MECHANISM_CODES[k] for k in ("bunching", "slipping", "hard_obstruction"))
+PILE, SLIP, WIRE, TEAR = (MECHANISM_CODES[k]
+                          for k in ("bunching", "slipping", "hard_obstruction", "tearing"))
 DT = 0.01
 
 
@@ -34,7 +35,7 @@ def test_a_pile_up_interrupted_by_a_slip_is_one_label_over_it():
 
 
 def test_two_interruptions_keep_one_pile_up():
-    t, kind, mech = _truth((B, PILE, 10), (S, SLIP, 10), (B, PILE, 10), (T, MECHANISM_CODES["tearing"], 10),
+    t, kind, mech = _truth((B, PILE, 10), (S, SLIP, 10), (B, PILE, 10), (T, TEAR, 10),
                            (B, PILE, 10))
     assert _spans(labels_from_truth(t, kind, mech)) == [
         ("bunching", 0.0, 0.5), ("sliding", 0.1, 0.2), ("tearing", 0.3, 0.4)]
