@@ -60,20 +60,15 @@ class LogWriter:
         self._file.close()
 
 
-def runs(t: np.ndarray, codes: np.ndarray) -> list[tuple[int, float, float]]:
-    """Maximal runs of equal non-zero codes: (code, start time, end time) in s."""
-    out: list[tuple[int, float, float]] = []
-    if len(t) == 0:
-        return out
-    codes = np.asarray(codes).astype(int)
+def _run_bounds(codes: np.ndarray) -> list[tuple[int, int, int]]:
+    """Maximal runs of equal non-zero codes: (code, first index, end index (exclusive))."""
+    if len(codes) == 0:
+        return []
     change = np.flatnonzero(np.diff(codes)) + 1
     starts = np.concatenate(([0], change))
     ends = np.concatenate((change, [len(codes)]))
-    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
-    for a, b in zip(starts, ends, strict=True):
-        if codes[a] != 0:
-            out.append((int(codes[a]), float(t[a]), float(t[b - 1] + dt)))
-    return out
+    return [(int(codes[a]), int(a), int(b)) for a, b in zip(starts, ends, strict=True)
+            if codes[a] != 0]
 
 
 def plant_time(log: dict[str, np.ndarray]) -> np.ndarray:
@@ -92,32 +87,21 @@ def labels_from_truth(t: np.ndarray, truth_kind: np.ndarray,
     mechanism the interrupted run ended with extends it over the interruption, whose own
     label stays (labels then overlap). Without that, the pile-up's first part, often too
     young to be flagged before the slip, would score as a missed anomaly of its own."""
-    if truth_mechanism is None:
-        return [Label(KIND_OF_CONDITION[k], start, end) for k, start, end in runs(t, truth_kind)]
     t = np.asarray(t, dtype=float)
-    if len(t) == 0:
-        return []
-    kind = np.asarray(truth_kind).astype(int)
-    mech = np.asarray(truth_mechanism).astype(int)
-    change = np.flatnonzero(np.diff(kind)) + 1
-    starts = np.concatenate(([0], change))
-    ends = np.concatenate((change, [len(kind)]))  # exclusive sample indices
+    mech = None if truth_mechanism is None else np.asarray(truth_mechanism).astype(int)
     # [kind, first index, end index (exclusive), mechanism at its last sample]
     found: list[list[int]] = []
-    for a, b in zip(starts, ends, strict=True):
-        k = int(kind[a])
-        if k == 0:
-            continue
+    for k, a, b in _run_bounds(np.asarray(truth_kind).astype(int)):
         prev = found[-1] if found else None
-        if prev is not None and prev[2] == a:
+        if mech is not None and prev is not None and prev[2] == a:
             # Right after another label: does this one resume what that one interrupted?
             resumed = next((q for q in found[:-1] if q[2] == prev[1] and q[0] == k
                             and q[3] == int(mech[a])), None)
             if resumed is not None:
-                resumed[2], resumed[3] = int(b), int(mech[b - 1])
+                resumed[2], resumed[3] = b, int(mech[b - 1])
                 continue
-        found.append([k, int(a), int(b), int(mech[b - 1])])
-    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+        found.append([k, a, b, -1 if mech is None else int(mech[b - 1])])
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0  # a label ends a sample late
     return [Label(KIND_OF_CONDITION[k], float(t[a]), float(t[b - 1] + dt))
             for k, a, b, _ in found]
 

@@ -116,11 +116,9 @@ def test_compression_spring_damper_pushes_and_never_pulls():
     (f,) = _ticks(law, law.initial_state(), 1, 0.1, z=-2e-3, zd=-0.01)
     assert f[2] == pytest.approx(m.normal_stiffness * 2e-3 + m.normal_damping * 0.01, rel=1e-12)
     # Rising fast out of the MLI: k·depth − d·ż < 0 is clipped to 0, still in contact: no
-    # friction on F_n = 0, but the tape still resists (the bristle's first tick).
+    # friction on F_n = 0, but the tape still resists (the bristle's first tick, 0.9 N).
     (f,) = _ticks(law, law.initial_state(), 1, 0.1, z=-1e-3, zd=0.2, sd=0.005)
-    first_tick = (m.stick_stiffness * H + m.stick_damping) * 0.005
-    assert first_tick > 0.5  # below the tape's limit, which is not what is tested here
-    assert f[2] == 0.0 and f[0] == pytest.approx(-first_tick, rel=1e-12)
+    assert f[2] == 0.0 and f[0] == pytest.approx(-0.9, rel=1e-12)
     (f,) = _ticks(law, law.initial_state(), 1, 0.1, z=0.0, sd=0.005)  # on the surface: none
     assert f == [0.0, 0.0, 0.0]
 
