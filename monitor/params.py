@@ -77,6 +77,12 @@ class MonitorParams:
         drift_margin: how far the tracker's prediction may rise above the reference's
             (beyond their uncertainty) before a pile-up is flagged (N).
         front_tolerance: the blade within this of the cut front is cutting fresh tape (m).
+        resistance_contact: once the cut has begun (the first contact by |F_n|), a
+            cutting resistance F_t >= this also counts as contact when no contact flag is
+            given (N): a shallow position-mode cut can meet the tape with |F_n| below
+            contact_threshold. Above free-motion F_t (bias <= 0.2 N plus 6 sigma at the
+            domain's noisiest sensor, sigma = 0.2 N) and below the weakest cutting
+            resistance of the domain (F_c >= 2 N).
         run_in: the first stretch of the seam after the first contact (m): the blade
             engages the tape (it chatters in place before it breaks through), so nothing
             is learned and only a residual above the full allowance is judged.
@@ -138,6 +144,7 @@ class MonitorParams:
     drift_margin: float = param(0.8, unit="N", lo=0.0, hi=1000.0)
     front_tolerance: float = param(0.001, unit="m", lo=0.0, hi=10.0)
     run_in: float = param(0.001, unit="m", lo=0.0, hi=10.0)
+    resistance_contact: float = param(1.5, unit="N", lo=0.0, hi=1000.0)
     release_time: float = param(0.5, unit="s", lo=0.0, hi=3600.0)
     p0_mu: float = param(0.1, unit="-", gt=0.0, hi=100.0)
     p0_fc: float = param(4.0, unit="N^2", gt=0.0, hi=1e6)

@@ -12,7 +12,9 @@ equations). Per sample, in this order:
 2. Prediction F̂_t = mu |F_n| + F_c and its standard deviation
    sigma = sqrt(h P h^T + R + model_sigma^2), h = [|F_n|, 1]: estimator uncertainty, the
    sensor noise R estimated online, and the model's own error.
-3. Not in contact: nothing judged, nothing learned (``no_contact``).
+3. Not in contact: nothing judged, nothing learned (``no_contact``). Without a contact flag,
+   contact is |F_n| >= contact_threshold, or, once the cut has begun, a cutting resistance
+   F_t >= resistance_contact.
 4. Behind the cut front (the blade re-travels the slot it already cut, after a back-off):
    nothing learned, and only a residual above sigma_k sigma plus the full static-friction
    allowance is judged (BUNCHING: a bunching springs the compliant arm back behind its
@@ -187,7 +189,16 @@ class RobustTaskMonitor(TaskMonitor):
             s = (0.0 if math.isnan(self._s_last) else self._s_last) + speed * dt
         ds = 0.0 if math.isnan(self._s_last) else max(s - self._s_last, 0.0)
         self._s_last = s
-        contact = fa >= p.contact_threshold if in_contact is None else in_contact
+        if in_contact is None:
+            # After the first contact a cutting resistance also means contact: a shallow
+            # position-mode cut (or a sinking blade) can cut at F_t ~ 5 N with |F_n| under
+            # contact_threshold, and reading that as no contact left a pile-up unjudged
+            # for 3.3 mm (evaluation seed 17, trial 4). Before the first contact F_t alone
+            # is not trusted: one noisy sample would start the run-in in free space.
+            contact = fa >= p.contact_threshold or (
+                f_t >= p.resistance_contact and not math.isnan(self._run_in_end))
+        else:
+            contact = in_contact
         if not contact:
             return self._quiet(f_hat, r, slope, Reason.NO_CONTACT)
         if math.isnan(self._run_in_end):

@@ -608,3 +608,49 @@ def test_a_slip_longer_after_the_last_bunching_reading_than_release_time_is_slid
     # Held for release_time (0.5 s), then the count unwinds and SLIDING builds (8 + 8
     # samples).
     assert sliding.size and t_stall + 0.5 < sliding[0] < t_stall + 0.5 + 0.2
+
+
+def _step_without_flag(mon: RobustTaskMonitor, tr: dict[str, np.ndarray]) -> list:
+    """Step over the noisy trace with no contact flag: the monitor decides contact."""
+    return [mon.step(float(tr["t"][i]), float(tr["f_t"][i] + tr["nt"][i]),
+                     float(tr["f_n"][i] + tr["nn"][i]), float(tr["speed"][i]), None,
+                     float(tr["s"][i])) for i in range(tr["t"].size)]
+
+
+def test_a_cut_at_near_zero_normal_force_is_still_in_contact_and_judged() -> None:
+    # A shallow position-mode cut: after 3 s at F_n 3 N the tape is met at F_n 0.3 N, below
+    # contact_threshold, while F_t stays at F_c (evaluation seed 17, trial 4, cut at
+    # F_t ~ 4.5 N with |F_n| ~ 0.3 N). A +3 N pile-up at 10 s there must be flagged.
+    tr = trace(14.0, noise=0.05)
+    shallow = tr["t"] >= 3.0
+    tr["f_n"][shallow] = 0.3
+    tr["f_t"] = MU * np.abs(tr["f_n"]) + FC + 3.0 * ((tr["t"] >= 10.0) & (tr["t"] < 12.0))
+    outs = _step_without_flag(robust(), tr)
+    cond = conditions(outs)
+    assert not cond[tr["t"] < 10.0].any()
+    flagged = tr["t"][cond == Condition.BUNCHING]
+    assert flagged.size and 10.0 <= flagged[0] <= 10.2
+    i = int(np.searchsorted(tr["t"], 8.0))
+    assert outs[i].reason == Reason.UPDATED  # cutting at 0.3 N is learned from
+    # The |F_n| rule alone (resistance_contact above any F_t) reads it as no contact.
+    blind = _step_without_flag(robust(resistance_contact=1000.0), tr)
+    assert blind[i].reason == Reason.NO_CONTACT
+    assert not conditions(blind).any()
+
+
+def test_cutting_resistance_means_contact_only_once_the_cut_has_begun() -> None:
+    # Free motion before the first contact: F_t 2 N (a tool drag, say) with F_n ~ 0 is not
+    # contact, so the run-in does not start in free space; F_n >= 0.5 N still is.
+    p = MonitorParams(estimator="robust")
+    mon = RobustTaskMonitor(p)
+    out = mon.step(0.01, 2.0, 0.0, 0.004, None, 0.0)
+    assert out.reason == Reason.NO_CONTACT and math.isnan(mon._run_in_end)
+    out = mon.step(0.02, 2.0, p.contact_threshold, 0.004, None, 1e-4)
+    assert out.reason != Reason.NO_CONTACT
+    # Once begun: exactly resistance_contact is contact, just below it is not.
+    assert mon.step(0.03, p.resistance_contact, 0.0, 0.004, None, 2e-4).reason \
+        != Reason.NO_CONTACT
+    below = math.nextafter(p.resistance_contact, 0.0)
+    assert mon.step(0.04, below, 0.0, 0.004, None, 3e-4).reason == Reason.NO_CONTACT
+    # A caller's contact flag still decides alone.
+    assert mon.step(0.05, 5.0, 0.0, 0.004, False, 4e-4).reason == Reason.NO_CONTACT
