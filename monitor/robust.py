@@ -171,7 +171,7 @@ class RobustTaskMonitor(TaskMonitor):
             return self._fault(f_t, f_n)
         dt = t - self._t_last if self._t_last > -math.inf else 0.0
         self._t_last = t
-        slope = self._fill(t, f_n)
+        slope = self._push(t, f_n)
         fa = abs(f_n)
         m, c = self._m, self._c
         f_hat = m * fa + c

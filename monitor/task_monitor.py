@@ -305,11 +305,12 @@ class TaskMonitor:
             stf += x * y
         self._st, self._stt, self._sf, self._stf = st, stt, sf, stf
 
-    def _push(self, t: float, f: float) -> None:
-        """Add one sample to the window (the slow, readable twin of the code in step())."""
+    def _push(self, t: float, f: float) -> float:
+        """Add one sample to the window; return the slope a of eq. (6) (N/s; NaN until
+        the window is full). One call per sample: the window is most of a step's cost."""
         w = self._w
         h = self._head
-        if self._n == w:
+        if self._full:
             x = self._bt[h] - self._t_ref
             y = self._bf[h] - self._f_ref
             self._st -= x
@@ -324,13 +325,25 @@ class TaskMonitor:
             self._full = self._n == w
         self._bt[h] = t
         self._bf[h] = f
-        self._head = h + 1 if h + 1 < w else 0
         x = t - self._t_ref
         y = f - self._f_ref
         self._st += x
         self._stt += x * x
         self._sf += y
         self._stf += x * y
+        if h + 1 < w:
+            self._head = h + 1
+        else:
+            # The head wraps once per window of pushes: count it, rebuild now and then.
+            self._head = 0
+            self._wraps += 1
+            if self._wraps >= _REBUILD_EVERY:
+                self._rebuild_sums()
+        if not self._full:
+            return _NAN
+        n = self._nf  # the slope property's formula, the same bits (a tested twin)
+        st = self._st
+        return (n * self._stf - st * self._sf) / (n * self._stt - st * st)
 
     # --- the per-sample step ------------------------------------------------------------
     def step(self, t: float, f_t: float, f_n: float, speed: float,
@@ -358,7 +371,7 @@ class TaskMonitor:
         self._t_last = t
 
         # 1. Observability window: F_n joins the moving line fit of eq. (6).
-        slope = self._fill(t, f_n)
+        slope = self._push(t, f_n)
 
         # 2. Prediction from the last valid estimate, eq. (1) with |F_n|.
         fa = abs(f_n)
@@ -434,21 +447,6 @@ class TaskMonitor:
         if verdict is REPEAT:
             return None
         return self._fault(f_t, f_n, verdict)
-
-    def _wrap(self) -> float:
-        """The head wrapped (once per window of pushes): count it, rebuild now and then."""
-        self._head = 0
-        self._wraps += 1
-        if self._wraps >= _REBUILD_EVERY:
-            self._rebuild_sums()
-        return self.slope
-
-    def _fill(self, t: float, f: float) -> float:
-        """Push a sample while the window is not yet full; the slope (NaN until full)."""
-        self._push(t, f)
-        if self._head == 0:
-            return self._wrap()
-        return self.slope
 
     def _anomaly(self, cond: Condition, f_hat: float, r: float, m: float, c: float,
                  slope: float) -> MonitorOutput:
