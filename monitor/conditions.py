@@ -48,6 +48,7 @@ class Reason(IntEnum):
     SENSOR_SATURATED = 11  # a force axis at or beyond force_range
     SENSOR_NONFINITE = 12  # a NaN or infinite force reading
     RUN_IN = 13  # robust detector: the blade engaging the tape after the first contact
+    LIFTING = 14  # robust detector: |F_n| falling steadily, the blade being lifted out
 
     @property
     def label(self) -> str:

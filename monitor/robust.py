@@ -31,6 +31,9 @@ equations). Per sample, in this order:
    expected breakaway after a restart from rest. Gradual pile-ups: BUNCHING also if the
    tracker's prediction rises above a slow reference estimate's by more than
    drift_margin + sigma_k sigma_d (a rise of the resistance faster than the seam drifts).
+   A SLIDING/TEARING reading while |F_n| falls steadily (the means of four successive
+   40 ms blocks each below the one before) is the blade being lifted out of the tape, F_t falling
+   with it: it counts as a normal reading (``lifting``).
    A condition is flagged once its samples outnumber the other readings by
    ``persistence`` (each other reading takes one count off, so a stick-slipping bunching
    still adds up; a reading above sigma_k sigma that only the static-friction allowance
@@ -70,6 +73,15 @@ _NOISE_MIN = 1e-6  # N^2: a floor so a noiseless trace keeps a finite normalized
 # shallower ones are the blade's chatter against the tape, which stays engaged.
 _BACKOFF = 3e-4  # m
 _P_MAX = 100.0  # ceiling on each variance (mixed units, as the kalman estimator's p_max)
+# Lift-off: |F_n| falling in LIFT_BLOCKS successive blocks of LIFT_BLOCK samples, each
+# block's mean below the one before by more than max(_LIFT_MIN_DROP, _LIFT_K sigma of the
+# difference of two block means). A slip or a tear changes |F_n| by a step or a short dip,
+# which makes at most two successive block drops; a blade lifted out of the tape while
+# moving (|F_n| to 0 over 0.15-0.5 s) makes three or more.
+_LIFT_BLOCK = 4  # samples
+_LIFT_BLOCKS = 4
+_LIFT_MIN_DROP = 0.1  # N
+_LIFT_K = 2.0
 
 
 class RobustTaskMonitor(TaskMonitor):
@@ -323,6 +335,12 @@ class RobustTaskMonitor(TaskMonitor):
         pending kind swinging between the two and never flagged). A real slip is judged
         once it has outlasted the hold."""
         self._e_prev = math.nan
+        if found in (Condition.SLIDING, Condition.TEARING) and self._lifting():
+            # F_t falls with |F_n| as the blade leaves the slit: a loss of cutting force
+            # is not judged (independent generator set 3: 30 of its 32 false alarms were
+            # lift-offs at the end of a cut, the operator still moving).
+            found = Condition.NORMAL
+            reason = Reason.LIFTING
         if found == Condition.BUNCHING:
             self._t_bunching = self._t_last
         if self._pending == Condition.BUNCHING and (
@@ -346,6 +364,20 @@ class RobustTaskMonitor(TaskMonitor):
             self._flagged = found
             return self._out(found, f_hat, r, slope, False, Reason.ANOMALY)
         return self._out(Condition.NORMAL, f_hat, r, slope, False, Reason.ANOMALY)
+
+    def _lifting(self) -> bool:
+        """Whether |F_n| has fallen steadily over the last _LIFT_BLOCKS * _LIFT_BLOCK
+        samples (the blade being lifted out of the tape; constants above). The samples are
+        the observability window's, the current one included (none with a window shorter
+        than that); the residual's noise estimate stands for the sensor's."""
+        k, nb = _LIFT_BLOCK, _LIFT_BLOCKS
+        if self._n < k * nb:
+            return False
+        w, h, bf = self._w, self._head, self._bf
+        means = [sum(abs(bf[(h - 1 - j * k - i) % w]) for i in range(k)) / k
+                 for j in range(nb)]  # newest block first
+        drop = max(_LIFT_MIN_DROP, _LIFT_K * math.sqrt(2.0 * self._noise_var / k))
+        return all(means[j] < means[j + 1] - drop for j in range(nb - 1))
 
     def _above_reference(self, f_t: float, f_n: float, allowance: float) -> bool:
         """Whether F_t has risen above the slow reference's prediction by more than the

@@ -654,3 +654,49 @@ def test_cutting_resistance_means_contact_only_once_the_cut_has_begun() -> None:
     assert mon.step(0.04, below, 0.0, 0.004, None, 3e-4).reason == Reason.NO_CONTACT
     # A caller's contact flag still decides alone.
     assert mon.step(0.05, 5.0, 0.0, 0.004, False, 4e-4).reason == Reason.NO_CONTACT
+
+
+def _lift_off(fn0: float, *, lift_time: float, noise: float = 0.1) -> dict[str, np.ndarray]:
+    """A 20 s cut at |F_n| = |fn0|, then, still moving, the blade lifted out of the tape:
+    |F_n| falls linearly to 0 over lift_time from t = 20 s and F_c shrinks with it
+    (the blade's engagement goes), contact flagged until |F_n| reaches 0."""
+    tr = trace(20.0 + lift_time, fn=fn0, noise=noise)
+    frac = np.clip(1.0 - (tr["t"] - 20.0) / lift_time, 0.0, 1.0)
+    tr["f_n"] = tr["f_n"] * frac
+    tr["f_t"] = MU * np.abs(tr["f_n"]) + FC * frac
+    return tr
+
+
+@pytest.mark.parametrize(("fn0", "lift_time"), [(3.0, 0.2), (3.0, 0.35), (-3.0, 0.3)])
+def test_a_lift_off_while_moving_is_not_a_slip_or_a_tear(fn0: float, lift_time: float) -> None:
+    # Independent generator set 3 ends 20 % of its cuts this way; 30 of the detector's 32
+    # false alarms there were SLIDING/TEARING in the last 0.2 s of contact. (Slower
+    # lift-offs under more noise are still missed: README, Known limitations.)
+    tr = _lift_off(fn0, lift_time=lift_time)
+    outs = run(robust(), tr)
+    assert not conditions(outs).any()
+    lifting = [o.reason for o, t in zip(outs, tr["t"], strict=True) if t >= 20.0]
+    assert Reason.LIFTING in lifting
+    # Without the rule (the paper's monitor here) the same lift-off is flagged.
+    paper_cond = conditions(run(paper(), tr))
+    assert (paper_cond[tr["t"] >= 20.0] != Condition.NORMAL).any()
+
+
+@pytest.mark.parametrize("fn0", [3.0, -3.0])
+def test_a_slip_or_tear_that_steps_the_normal_force_down_is_still_flagged_at_once(
+        fn0: float) -> None:
+    # A tear releases part of the tension at once (the contact plant: -3 N to -1.2 N in one
+    # sample); a slip can drop |F_n| too. A step is not a lift-off: flagged as quickly as
+    # with |F_n| unchanged.
+    def flag_time(step: bool) -> float:
+        tr = trace(16.0, fn=fn0)
+        lost = tr["t"] >= 12.0
+        if step:
+            tr["f_n"] = np.where(lost, 0.4 * tr["f_n"], tr["f_n"])
+        tr["f_t"] = MU * np.abs(tr["f_n"]) + np.where(lost, 0.1 * FC, FC)
+        cond = conditions(run(robust(), tr))
+        kind = Condition.SLIDING if fn0 > 0 else Condition.TEARING
+        assert not cond[~lost].any()
+        return float(tr["t"][np.argmax(cond == kind)])
+
+    assert 12.0 < flag_time(step=True) == flag_time(step=False) <= 12.15
