@@ -73,11 +73,12 @@ _NOISE_MIN = 1e-6  # N^2: a floor so a noiseless trace keeps a finite normalized
 # shallower ones are the blade's chatter against the tape, which stays engaged.
 _BACKOFF = 3e-4  # m
 _P_MAX = 100.0  # ceiling on each variance (mixed units, as the kalman estimator's p_max)
-# Lift-off: |F_n| falling in LIFT_BLOCKS successive blocks of LIFT_BLOCK samples, each
+# Lift-off: |F_n| falling in _LIFT_BLOCKS successive blocks of _LIFT_BLOCK samples, each
 # block's mean below the one before by more than max(_LIFT_MIN_DROP, _LIFT_K sigma of the
-# difference of two block means). A slip or a tear changes |F_n| by a step or a short dip,
-# which makes at most two successive block drops; a blade lifted out of the tape while
-# moving (|F_n| to 0 over 0.15-0.5 s) makes three or more.
+# difference of two block means), sigma from the samples' scatter about their block means.
+# A slip or a tear changes |F_n| by a step or a short dip, which makes at most two
+# successive block drops; a blade lifted out of the tape while moving (|F_n| to 0 over
+# 0.15-0.5 s) makes three or more.
 _LIFT_BLOCK = 4  # samples
 _LIFT_BLOCKS = 4
 _LIFT_MIN_DROP = 0.1  # N
@@ -95,7 +96,7 @@ class RobustTaskMonitor(TaskMonitor):
     __slots__ = (
         "_rp", "_ref", "_noise_var", "_e_prev", "_rest_since", "_t_restart",
         "_front", "_pending", "_count", "_s_last", "_rejoin", "_flagged", "_bound",
-        "_run_in_end", "_t_bunching",
+        "_run_in_end", "_t_bunching", "_first_contact",
     )
 
     def reinitialize(self) -> None:
@@ -117,6 +118,7 @@ class RobustTaskMonitor(TaskMonitor):
         self._flagged = Condition.NORMAL
         self._bound = math.nan
         self._run_in_end = math.nan  # set at the first contact
+        self._first_contact = 0  # contact samples since the first contact (capped)
         self._t_bunching = -math.inf  # time of the last BUNCHING reading
 
     def _apply_params(self, p: MonitorParams) -> None:
@@ -212,9 +214,21 @@ class RobustTaskMonitor(TaskMonitor):
         else:
             contact = in_contact
         if not contact:
+            if self._first_contact < p.persistence:
+                # A first contact shorter than `persistence` samples was noise in free
+                # space: the run-in starts again at the next contact. Such a sample,
+                # followed by an alignment move in the air, had used up the run-in before
+                # the blade touched the tape (independent set 3 without its contact flag:
+                # learned at the touchdown, F̂_c went to 0 and the cut read BUNCHING for
+                # 17 s). A longer contact is kept: flickering |F_n| at light contact must
+                # not restart the run-in of a cut under way.
+                self._run_in_end = math.nan
+                self._first_contact = 0
             return self._quiet(f_hat, r, slope, Reason.NO_CONTACT)
         if math.isnan(self._run_in_end):
             self._run_in_end = s + p.run_in
+        if self._first_contact < p.persistence:
+            self._first_contact += 1
         at_front = self._at_front(s, moving)
         sigma = self.prediction_sigma(f_n)
         if not at_front or self._front < self._run_in_end:
@@ -369,14 +383,18 @@ class RobustTaskMonitor(TaskMonitor):
         """Whether |F_n| has fallen steadily over the last _LIFT_BLOCKS * _LIFT_BLOCK
         samples (the blade being lifted out of the tape; constants above). The samples are
         the observability window's, the current one included (none with a window shorter
-        than that); the residual's noise estimate stands for the sensor's."""
+        than that). The scatter of |F_n| about its block means gives the noise: it is
+        F_n's own (a force loop's ripple, not only the sensor's), and a step inside a block
+        (a tear) widens it, so a step is not read as a steady fall."""
         k, nb = _LIFT_BLOCK, _LIFT_BLOCKS
         if self._n < k * nb:
             return False
         w, h, bf = self._w, self._head, self._bf
-        means = [sum(abs(bf[(h - 1 - j * k - i) % w]) for i in range(k)) / k
-                 for j in range(nb)]  # newest block first
-        drop = max(_LIFT_MIN_DROP, _LIFT_K * math.sqrt(2.0 * self._noise_var / k))
+        blocks = [[abs(bf[(h - 1 - j * k - i) % w]) for i in range(k)] for j in range(nb)]
+        means = [sum(b) / k for b in blocks]  # newest block first
+        scatter = sum((x - m) ** 2 for b, m in zip(blocks, means, strict=True) for x in b)
+        var = scatter / (nb * (k - 1))  # of one sample about its block mean (N^2)
+        drop = max(_LIFT_MIN_DROP, _LIFT_K * math.sqrt(2.0 * var / k))
         return all(means[j] < means[j + 1] - drop for j in range(nb - 1))
 
     def _above_reference(self, f_t: float, f_n: float, allowance: float) -> bool:

@@ -700,3 +700,47 @@ def test_a_slip_or_tear_that_steps_the_normal_force_down_is_still_flagged_at_onc
         return float(tr["t"][np.argmax(cond == kind)])
 
     assert 12.0 < flag_time(step=True) == flag_time(step=False) <= 12.15
+
+
+def test_a_noise_sample_in_free_space_does_not_use_up_the_run_in() -> None:
+    # No contact flag: one free-space sample over contact_threshold, an alignment move of
+    # 4 mm in the air, then a touchdown while moving (F_n and F_t ramping up over 0.3 s)
+    # and a steady cut. The run-in must begin at the touchdown, not at the noise sample
+    # (independent set 3 without its contact flag: learned at the touchdown, F̂_c went to
+    # 0 and the rest of the cut read BUNCHING).
+    t = np.arange(1, 1501) * DT
+    speed = np.where(t < 0.8, 0.0, 0.004)
+    s = np.cumsum(speed) * DT
+    ramp = np.clip((t - 2.0) / 0.3, 0.0, 1.0)
+    f_n = 3.0 * ramp
+    f_n[49] = 0.6  # the noise sample, at rest in free space
+    f_t = (MU * 3.0 + FC) * ramp
+    mon = robust()
+    outs = [mon.step(float(a), float(b), float(c), float(d), None, float(e))
+            for a, b, c, d, e in zip(t, f_t, f_n, speed, s, strict=True)]
+    assert not conditions(outs).any()
+    touchdown = int(np.searchsorted(t, 2.0)) + 10  # F_n above contact_threshold by then
+    assert outs[touchdown].reason == Reason.RUN_IN
+    assert outs[-1].reason == Reason.UPDATED
+    assert abs(outs[-1].f_t_hat - (MU * 3.0 + FC)) < 0.3
+
+
+def test_a_tear_under_a_rippling_force_loop_is_not_read_as_a_lift_off() -> None:
+    # The normal force under force control ripples more than the sensor's noise on F_t
+    # (here 0.25 N against 0.05 N). A tear that steps |F_n| down must be flagged as fast
+    # as one that does not: with F_t's noise standing in for F_n's, a ripple after the
+    # step made a third "drop", and the tear of evaluation seed 14's trial 17 was read as
+    # a lift-off (flagged two samples late; replayed, missed).
+    for seed in range(10):
+        times = []
+        for step in (True, False):
+            tr = trace(16.0, fn=-3.0, noise=0.05, seed=seed)
+            tr["nn"] = np.random.default_rng(100 + seed).normal(0.0, 0.25, tr["t"].size)
+            lost = tr["t"] >= 12.0
+            if step:
+                tr["f_n"] = np.where(lost, 0.6 * tr["f_n"], tr["f_n"])
+            tr["f_t"] = MU * np.abs(tr["f_n"]) + np.where(lost, 0.1 * FC, FC)
+            cond = conditions(run(robust(), tr))
+            assert not cond[~lost].any()
+            times.append(float(tr["t"][np.argmax(cond == Condition.TEARING)]))
+        assert 12.0 < times[0] == times[1] <= 12.15, (seed, times)
