@@ -744,3 +744,23 @@ def test_a_tear_under_a_rippling_force_loop_is_not_read_as_a_lift_off() -> None:
             assert not cond[~lost].any()
             times.append(float(tr["t"][np.argmax(cond == Condition.TEARING)]))
         assert 12.0 < times[0] == times[1] <= 12.15, (seed, times)
+
+
+@pytest.mark.parametrize("k", [7, 8])
+def test_a_first_contact_shorter_than_persistence_restarts_the_run_in(k: int) -> None:
+    # k contact samples at rest (persistence 8), contact lost, 2 mm of travel in the air,
+    # then contact again: the run-in starts again only after a first contact shorter than
+    # persistence samples.
+    p = MonitorParams(estimator="robust")
+    assert p.persistence == 8
+    mon = RobustTaskMonitor(p)
+    t = 0.0
+    for _ in range(k):
+        t += DT
+        mon.step(t, 0.0, 3.0, 0.0, None, 0.0)
+    for i in range(1, 11):
+        t += DT
+        assert mon.step(t, 0.0, 0.0, 0.002, None, 2e-4 * i).reason == Reason.NO_CONTACT
+    t += DT
+    out = mon.step(t, 5.5, 3.0, 0.002, None, 2.2e-3)
+    assert (out.reason == Reason.RUN_IN) == (k < p.persistence)
