@@ -307,7 +307,8 @@ class TaskMonitor:
 
     def _push(self, t: float, f: float) -> float:
         """Add one sample to the window; return the slope a of eq. (6) (N/s; NaN until
-        the window is full). One call per sample: the window is most of a step's cost."""
+        the window is full). One call per sample: push, wrap and slope as three calls cost
+        0.4 of the robust step's 12 us (mlicut bench monitor)."""
         w = self._w
         h = self._head
         if self._full:
