@@ -84,6 +84,17 @@ _LIFT_BLOCKS = 4
 _LIFT_MIN_DROP = 0.1  # N
 _LIFT_K = 2.0
 
+_NAN, _INF, _NEG_INF = math.nan, math.inf, -math.inf
+_new_tuple = tuple.__new__  # see _out
+# Enum members as module constants: `Condition.NORMAL` is an attribute lookup through the
+# enum's metaclass (90 ns here, against 11 ns for a global), and a step reads a dozen of them.
+_NORMAL, _BUNCHING, _TEARING, _SLIDING = (
+    Condition.NORMAL, Condition.BUNCHING, Condition.TEARING, Condition.SLIDING)
+_UPDATED, _ANOMALY, _NEGATIVE, _SETTLING = (
+    Reason.UPDATED, Reason.ANOMALY, Reason.NEGATIVE_ESTIMATE, Reason.SETTLING)
+_NO_CONTACT, _NOT_MOVING, _BEHIND_FRONT, _RUN_IN, _LIFTING = (
+    Reason.NO_CONTACT, Reason.NOT_MOVING, Reason.BEHIND_FRONT, Reason.RUN_IN, Reason.LIFTING)
+
 
 class RobustTaskMonitor(TaskMonitor):
     """The robust detector (see the module docstring); ``step`` takes the blade position.
@@ -96,7 +107,7 @@ class RobustTaskMonitor(TaskMonitor):
     __slots__ = (
         "_rp", "_ref", "_noise_var", "_e_prev", "_rest_since", "_t_restart",
         "_front", "_pending", "_count", "_s_last", "_rejoin", "_flagged", "_bound",
-        "_run_in_end", "_t_bunching", "_first_contact",
+        "_run_in_end", "_t_bunching", "_first_contact", "_model_var",
     )
 
     def reinitialize(self) -> None:
@@ -107,23 +118,24 @@ class RobustTaskMonitor(TaskMonitor):
         self._p11, self._p12, self._p22 = p.p0_mu, 0.0, p.p0_fc
         self._ref = (p.mu0, p.fc0, p.p0_mu, 0.0, p.p0_fc)
         self._noise_var = p.noise0 * p.noise0
-        self._e_prev = math.nan
-        self._rest_since = -math.inf  # the blade starts at rest
-        self._t_restart = -math.inf
-        self._front = -math.inf
-        self._pending = Condition.NORMAL
+        self._e_prev = _NAN
+        self._rest_since = _NEG_INF  # the blade starts at rest
+        self._t_restart = _NEG_INF
+        self._front = _NEG_INF
+        self._pending = _NORMAL
         self._count = 0
-        self._s_last = math.nan
-        self._rejoin = -math.inf
-        self._flagged = Condition.NORMAL
-        self._bound = math.nan
-        self._run_in_end = math.nan  # set at the first contact
+        self._s_last = _NAN
+        self._rejoin = _NEG_INF
+        self._flagged = _NORMAL
+        self._bound = _NAN
+        self._run_in_end = _NAN  # set at the first contact
         self._first_contact = 0  # contact samples since the first contact (capped)
-        self._t_bunching = -math.inf  # time of the last BUNCHING reading
+        self._t_bunching = _NEG_INF  # time of the last BUNCHING reading
 
     def _apply_params(self, p: MonitorParams) -> None:
         super()._apply_params(p)
         self._rp = p
+        self._model_var = p.model_sigma ** 2  # N^2, the model's own error as a variance
 
     @property
     def reference(self) -> tuple[float, float]:
@@ -151,7 +163,7 @@ class RobustTaskMonitor(TaskMonitor):
     def prediction_sigma(self, f_n: float) -> float:
         """Standard deviation of the prediction F̂_t at normal force f_n (N)."""
         hph = _hph(abs(f_n), self._p11, self._p12, self._p22)
-        return math.sqrt(hph + self._noise_var + self._rp.model_sigma ** 2)
+        return math.sqrt(hph + self._noise_var + self._model_var)
 
     def copy(self) -> RobustTaskMonitor:
         """An independent copy."""
@@ -178,12 +190,12 @@ class RobustTaskMonitor(TaskMonitor):
             s: blade position along the seam (m); None integrates the speed instead.
         """
         p = self._rp
-        self._bound = math.nan
+        self._bound = _NAN
         if not (self.sane(t, f_t, f_n, speed)
                 and (s is None or -POSITION_LIMIT <= s <= POSITION_LIMIT)):
             self._count = 0
             return self._fault(f_t, f_n)
-        dt = t - self._t_last if self._t_last > -math.inf else 0.0
+        dt = t - self._t_last if self._t_last > _NEG_INF else 0.0
         self._t_last = t
         slope = self._push(t, f_n)
         fa = abs(f_n)
@@ -195,13 +207,16 @@ class RobustTaskMonitor(TaskMonitor):
         if moving:
             if t - self._rest_since >= p.rest_time:
                 self._t_restart = t
-            self._rest_since = math.inf
-        elif self._rest_since == math.inf:
+            self._rest_since = _INF
+        elif self._rest_since == _INF:
             self._rest_since = t
+        s_last = self._s_last  # NaN before the first sample
         if s is None:
             # No position given: the robot's own odometry, the speed integrated.
-            s = (0.0 if math.isnan(self._s_last) else self._s_last) + speed * dt
-        ds = 0.0 if math.isnan(self._s_last) else max(s - self._s_last, 0.0)
+            s = (0.0 if math.isnan(s_last) else s_last) + speed * dt
+        ds = s - s_last  # fresh tape only: NaN (first sample) and a retreat count as none
+        if not ds > 0.0:
+            ds = 0.0
         self._s_last = s
         if in_contact is None:
             # After the first contact a cutting resistance also means contact: a shallow
@@ -222,9 +237,9 @@ class RobustTaskMonitor(TaskMonitor):
                 # learned at the touchdown, F̂_c went to 0 and the cut read BUNCHING for
                 # 17 s). A longer contact is kept: flickering |F_n| at light contact must
                 # not restart the run-in of a cut under way.
-                self._run_in_end = math.nan
+                self._run_in_end = _NAN
                 self._first_contact = 0
-            return self._quiet(f_hat, r, slope, Reason.NO_CONTACT)
+            return self._quiet(f_hat, r, slope, _NO_CONTACT)
         if math.isnan(self._run_in_end):
             self._run_in_end = s + p.run_in
         if self._first_contact < p.persistence:
@@ -240,10 +255,10 @@ class RobustTaskMonitor(TaskMonitor):
             # BUNCHING after every resume. A resistance far ABOVE the prediction is still
             # judged (a bunching springs the compliant arm back behind its front; a blade
             # blocked from the start): against the full static-friction allowance.
-            reason = Reason.BEHIND_FRONT if not at_front else Reason.RUN_IN
+            reason = _BEHIND_FRONT if not at_front else _RUN_IN
             bound = p.sigma_k * sigma + p.breakaway_allowance
             self._bound = bound
-            found = Condition.BUNCHING if r > bound else Condition.NORMAL
+            found = _BUNCHING if r > bound else _NORMAL
             return self._judge(found, f_hat, r, slope, reason, r > p.sigma_k * sigma)
 
         since_restart = t - self._t_restart
@@ -252,11 +267,11 @@ class RobustTaskMonitor(TaskMonitor):
             # A stalled blade pushed against an obstruction: full static-friction allowance.
             bound = p.sigma_k * sigma + p.breakaway_allowance
             self._bound = bound
-            found = Condition.BUNCHING if r > bound else Condition.NORMAL
-            return self._judge(found, f_hat, r, slope, Reason.NOT_MOVING,
+            found = _BUNCHING if r > bound else _NORMAL
+            return self._judge(found, f_hat, r, slope, _NOT_MOVING,
                                r > p.sigma_k * sigma)
         found = self._classify(f_t, f_n, r, sigma, allowance)
-        if self._flagged and found != self._flagged:
+        if self._flagged and found is not self._flagged:
             # A flagged anomaly ended (or turned into another kind): the tracker may have
             # absorbed part of its onset before the flag, so judge again from the reference.
             self._reanchor()
@@ -265,13 +280,13 @@ class RobustTaskMonitor(TaskMonitor):
             r = f_t - f_hat
             sigma = self.prediction_sigma(f_n)
             found = self._classify(f_t, f_n, r, sigma, allowance)
-        if found != Condition.NORMAL or self._pending != Condition.NORMAL:
+        if found is not _NORMAL or self._pending is not _NORMAL:
             # A normal sample while a condition is pending is judged, not learned from.
-            return self._judge(found, f_hat, r, slope, Reason.ANOMALY,
+            return self._judge(found, f_hat, r, slope, _ANOMALY,
                                r > p.sigma_k * sigma)
         if allowance > 0.1 * sigma:
-            self._e_prev = math.nan
-            return self._out(Condition.NORMAL, f_hat, r, slope, False, Reason.SETTLING)
+            self._e_prev = _NAN
+            return self._out(_NORMAL, f_hat, r, slope, False, _SETTLING)
         self._learn_noise(f_t - m * fa, dt)
         return self._update(fa, r, f_hat, slope, ds)
 
@@ -282,12 +297,12 @@ class RobustTaskMonitor(TaskMonitor):
         bound = self._rp.sigma_k * sigma + allowance
         self._bound = bound
         if r > bound or self._above_reference(f_t, f_n, allowance):
-            return Condition.BUNCHING
+            return _BUNCHING
         if f_n > 0.0 and r < -bound:
-            return Condition.SLIDING
+            return _SLIDING
         if f_n < 0.0 and r < -bound:
-            return Condition.TEARING
-        return Condition.NORMAL
+            return _TEARING
+        return _NORMAL
 
     def _at_front(self, s: float, moving: bool) -> bool:
         """Whether the blade at s (m) cuts fresh tape. After it has been behind the front
@@ -309,19 +324,21 @@ class RobustTaskMonitor(TaskMonitor):
     def _reanchor(self) -> None:
         """The tracker takes the reference's estimate and covariance."""
         self._m, self._c, self._p11, self._p12, self._p22 = self._ref
-        self._flagged = Condition.NORMAL
+        self._flagged = _NORMAL
 
     def _out(self, cond: Condition, f_hat: float, r: float, slope: float, updated: bool,
              reason: Reason) -> MonitorOutput:
-        return MonitorOutput(cond, f_hat, r, self._m, self._c, slope, updated, reason,
-                             self._abort)
+        # tuple.__new__ with the fields in order: the NamedTuple's own __new__ is a Python
+        # function of nine arguments, 0.24 us of each step.
+        return _new_tuple(MonitorOutput, (cond, f_hat, r, self._m, self._c, slope, updated,
+                                          reason, self._abort))
 
     def _quiet(self, f_hat: float, r: float, slope: float, reason: Reason) -> MonitorOutput:
         """Nothing judged, nothing learned; a pending condition is dropped."""
         self._count = 0
-        self._pending = Condition.NORMAL
-        self._e_prev = math.nan
-        return self._out(Condition.NORMAL, f_hat, r, slope, False, reason)
+        self._pending = _NORMAL
+        self._e_prev = _NAN
+        return self._out(_NORMAL, f_hat, r, slope, False, reason)
 
     def _judge(self, found: Condition, f_hat: float, r: float, slope: float,
                reason: Reason, excused: bool) -> MonitorOutput:
@@ -348,36 +365,36 @@ class RobustTaskMonitor(TaskMonitor):
         trial 3, slow force control: stall peaks 5-8 N above, slips 4-6 N below, the
         pending kind swinging between the two and never flagged). A real slip is judged
         once it has outlasted the hold."""
-        self._e_prev = math.nan
-        if found in (Condition.SLIDING, Condition.TEARING) and self._lifting():
+        self._e_prev = _NAN
+        if found in (_SLIDING, _TEARING) and self._lifting():
             # F_t falls with |F_n| as the blade leaves the slit: a loss of cutting force
             # is not judged (independent generator set 3: 30 of its 32 false alarms were
             # lift-offs at the end of a cut, the operator still moving).
-            found = Condition.NORMAL
-            reason = Reason.LIFTING
-        if found == Condition.BUNCHING:
+            found = _NORMAL
+            reason = _LIFTING
+        if found is _BUNCHING:
             self._t_bunching = self._t_last
-        if self._pending == Condition.BUNCHING and (
-                (excused and found == Condition.NORMAL)
-                or (found in (Condition.SLIDING, Condition.TEARING)
+        if self._pending is _BUNCHING and (
+                (excused and found is _NORMAL)
+                or (found in (_SLIDING, _TEARING)
                     and self._t_last - self._t_bunching <= self._rp.release_time)):
             # The count holds; nothing is flagged on a reading that is not itself anomalous.
-            return self._out(Condition.NORMAL, f_hat, r, slope, False, Reason.ANOMALY)
-        if found == self._pending and found != Condition.NORMAL:
+            return self._out(_NORMAL, f_hat, r, slope, False, _ANOMALY)
+        if found is self._pending and found is not _NORMAL:
             # Capped: once the anomaly ends, the flag stops at the next normal reading.
             self._count = min(self._count + 1, self._rp.persistence)
         elif self._count > 1:
             self._count -= 1
         else:
-            self._count = 0 if found == Condition.NORMAL else 1
+            self._count = 0 if found is _NORMAL else 1
             self._pending = found
-        if self._pending == Condition.NORMAL:
-            return self._out(Condition.NORMAL, f_hat, r, slope, False, reason)
+        if self._pending is _NORMAL:
+            return self._out(_NORMAL, f_hat, r, slope, False, reason)
         if self._count >= self._rp.persistence:
             self._abort = True
             self._flagged = found
-            return self._out(found, f_hat, r, slope, False, Reason.ANOMALY)
-        return self._out(Condition.NORMAL, f_hat, r, slope, False, Reason.ANOMALY)
+            return self._out(found, f_hat, r, slope, False, _ANOMALY)
+        return self._out(_NORMAL, f_hat, r, slope, False, _ANOMALY)
 
     def _lifting(self) -> bool:
         """Whether |F_n| has fallen steadily over the last _LIFT_BLOCKS * _LIFT_BLOCK
@@ -403,10 +420,12 @@ class RobustTaskMonitor(TaskMonitor):
         p = self._rp
         rm, rc, r11, r12, r22 = self._ref
         fa = abs(f_n)
-        hph = _hph(fa, r11, r12, r22)
+        rise = f_t - (rm * fa + rc)
         # drift_margin stands for the model's error here (the seam's drift is what it bounds)
-        return f_t - (rm * fa + rc) > p.drift_margin + allowance + p.sigma_k * math.sqrt(
-            hph + self._noise_var)
+        margin = p.drift_margin + allowance
+        if rise <= margin:  # the uncertainty term only adds to the margin
+            return False
+        return rise > margin + p.sigma_k * math.sqrt(_hph(fa, r11, r12, r22) + self._noise_var)
 
     def _learn_noise(self, e: float, dt: float) -> None:
         """Exponentially weighted variance of the residual's sample-to-sample change (/2:
@@ -415,10 +434,18 @@ class RobustTaskMonitor(TaskMonitor):
         self._e_prev = e
         if math.isnan(prev):
             return
+        # (Conditionals, not min/max: a builtin call is 40 ns, and this runs every sample.)
+        var = self._noise_var
         d2 = 0.5 * (e - prev) ** 2
-        d2 = min(d2, _NOISE_CLIP * self._noise_var)
-        a = min(1.0, dt / self._rp.noise_tau)
-        self._noise_var = max(self._noise_var + a * (d2 - self._noise_var), _NOISE_MIN)
+        if d2 > _NOISE_CLIP * var:
+            d2 = _NOISE_CLIP * var
+        a = dt / self._rp.noise_tau
+        if a > 1.0:
+            a = 1.0
+        var += a * (d2 - var)
+        if var < _NOISE_MIN:
+            var = _NOISE_MIN
+        self._noise_var = var
 
     def _update(self, fa: float, r: float, f_hat: float, slope: float,
                 ds: float) -> MonitorOutput:
@@ -426,14 +453,15 @@ class RobustTaskMonitor(TaskMonitor):
         p = self._rp
         # The model's own error enters R as well as the sensor's: the filters' memory then
         # depends little on how noisy this particular sensor is.
-        rv = self._noise_var + p.model_sigma ** 2
+        rv = self._noise_var + self._model_var
         q_mu, q_fc = p.drift_mu * ds, p.drift_fc * ds
         k = p.reference_ratio
         rm, rc, r11, r12, r22 = self._ref
         e_ref = f_hat + r - (rm * fa + rc)
         # |F_n| hardly varying (the paper's observability test fails): mu does not
         # random-walk, so noise on the regressor cannot drag it far.
-        observable = abs(slope) >= p.observability_threshold  # False while filling (NaN)
+        # False while the window fills (NaN); the thresholds as the paper monitor keeps them
+        observable = slope >= self._obs_thr or slope <= self._nobs_thr
         if not observable:
             q_mu = 0.0
         new = kalman_update(self._m, self._c, self._p11, self._p12, self._p22, fa, r,
@@ -447,12 +475,11 @@ class RobustTaskMonitor(TaskMonitor):
             new = _revert(new, fa, a, p.mu0)
             ref = _revert(ref, fa, a, p.mu0)
         if not _physical(new):
-            return self._out(Condition.NORMAL, f_hat, r, slope, False,
-                             Reason.NEGATIVE_ESTIMATE)
+            return self._out(_NORMAL, f_hat, r, slope, False, _NEGATIVE)
         self._m, self._c, self._p11, self._p12, self._p22 = new
         if _physical(ref):
             self._ref = ref
-        return self._out(Condition.NORMAL, f_hat, r, slope, True, Reason.UPDATED)
+        return self._out(_NORMAL, f_hat, r, slope, True, _UPDATED)
 
 
 def _hph(h: float, p11: float, p12: float, p22: float) -> float:
