@@ -70,6 +70,8 @@ class MonitorParams:
         breakaway_allowance: static-friction allowance on the residual at a restart from
             rest, decaying with breakaway_tau; also the allowance of a stalled blade (N).
         breakaway_tau: time constant of the breakaway allowance (s).
+        breakaway_length: travel constant of the breakaway allowance (m): it decays with
+            the time and with the travel since the restart, whichever is slower.
         drift_mu: random-walk variance of mu per metre of fresh tape cut (1/m).
         drift_fc: random-walk variance of F_c per metre of fresh tape cut (N^2/m).
         reference_ratio: the reference estimate's random walk relative to the tracker's
@@ -138,6 +140,7 @@ class MonitorParams:
     rest_time: float = param(0.2, unit="s", lo=0.0, hi=3600.0)
     breakaway_allowance: float = param(3.0, unit="N", lo=0.0, hi=1000.0)
     breakaway_tau: float = param(0.1, unit="s", gt=0.0, hi=3600.0)
+    breakaway_length: float = param(0.0004, unit="m", gt=0.0, hi=10.0)
     drift_mu: float = param(0.003, unit="1/m", lo=0.0, hi=1e3)
     drift_fc: float = param(0.03, unit="N^2/m", lo=0.0, hi=1e6)
     reference_ratio: float = param(0.005, unit="-", gt=0.0, hi=1.0)

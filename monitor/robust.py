@@ -72,6 +72,9 @@ _NOISE_MIN = 1e-6  # N^2: a floor so a noiseless trace keeps a finite normalized
 # A retreat from the front deeper than this is a back-off (the operator's are 1-4 mm);
 # shallower ones are the blade's chatter against the tape, which stays engaged.
 _BACKOFF = 3e-4  # m
+# The motion test spans this many samples (40 ms at 100 Hz): over a span of two, position
+# noise of a few um per sample (independent set 4) reads as motion at rest again.
+_MOTION_SAMPLES = 5
 _P_MAX = 100.0  # ceiling on each variance (mixed units, as the kalman estimator's p_max)
 # Lift-off: |F_n| falling in _LIFT_BLOCKS successive blocks of _LIFT_BLOCK samples, each
 # block's mean below the one before by more than max(_LIFT_MIN_DROP, _LIFT_K sigma of the
@@ -107,7 +110,8 @@ class RobustTaskMonitor(TaskMonitor):
     __slots__ = (
         "_rp", "_ref", "_noise_var", "_e_prev", "_rest_since", "_t_restart",
         "_front", "_pending", "_count", "_s_last", "_rejoin", "_flagged", "_bound",
-        "_run_in_end", "_t_bunching", "_first_contact", "_model_var",
+        "_run_in_end", "_t_bunching", "_first_contact", "_model_var", "_track",
+        "_s_restart",
     )
 
     def reinitialize(self) -> None:
@@ -121,10 +125,12 @@ class RobustTaskMonitor(TaskMonitor):
         self._e_prev = _NAN
         self._rest_since = _NEG_INF  # the blade starts at rest
         self._t_restart = _NEG_INF
+        self._s_restart = _NAN  # the position at the last restart (m)
         self._front = _NEG_INF
         self._pending = _NORMAL
         self._count = 0
         self._s_last = _NAN
+        self._track = []  # (t, s) of the last _MOTION_SAMPLES samples, oldest first
         self._rejoin = _NEG_INF
         self._flagged = _NORMAL
         self._bound = _NAN
@@ -174,6 +180,7 @@ class RobustTaskMonitor(TaskMonitor):
         new._bt = self._bt[:]
         new._bf = self._bf[:]
         new._health = self._health.copy()
+        new._track = self._track[:]
         return new
 
     def step(self, t: float, f_t: float, f_n: float, speed: float,
@@ -203,13 +210,6 @@ class RobustTaskMonitor(TaskMonitor):
         f_hat = m * fa + c
         r = f_t - f_hat
 
-        moving = speed >= p.slow_motion_threshold
-        if moving:
-            if t - self._rest_since >= p.rest_time:
-                self._t_restart = t
-            self._rest_since = _INF
-        elif self._rest_since == _INF:
-            self._rest_since = t
         s_last = self._s_last  # NaN before the first sample
         if s is None:
             # No position given: the robot's own odometry, the speed integrated.
@@ -218,6 +218,14 @@ class RobustTaskMonitor(TaskMonitor):
         if not ds > 0.0:
             ds = 0.0
         self._s_last = s
+        moving = speed >= p.slow_motion_threshold
+        if self._moving(t, s, speed):
+            if t - self._rest_since >= p.rest_time:
+                self._t_restart = t
+                self._s_restart = s
+            self._rest_since = _INF
+        elif self._rest_since == _INF:
+            self._rest_since = t
         if in_contact is None:
             # After the first contact a cutting resistance also means contact: a shallow
             # position-mode cut (or a sinking blade) can cut at F_t ~ 5 N with |F_n| under
@@ -261,8 +269,15 @@ class RobustTaskMonitor(TaskMonitor):
             found = _BUNCHING if r > bound else _NORMAL
             return self._judge(found, f_hat, r, slope, reason, r > p.sigma_k * sigma)
 
-        since_restart = t - self._t_restart
-        allowance = p.breakaway_allowance * math.exp(-since_restart / p.breakaway_tau)
+        # The breakaway decays with time and with travel, whichever is slower: a slow cut
+        # (1 mm/s) meets its static-friction peak 0.3-0.5 s after it starts, once the
+        # blade has taken up the tape's give (independent set 4: 54 false BUNCHING flags
+        # within 0.5 s of a restart with the time decay alone).
+        decay = (t - self._t_restart) / p.breakaway_tau
+        travel = (s - self._s_restart) / p.breakaway_length
+        elapsed = travel if travel < decay else decay  # the time's with no restart (NaN)
+        allowance = p.breakaway_allowance * math.exp(-elapsed) if elapsed > 0.0 else (
+            p.breakaway_allowance)
         if not moving:
             # A stalled blade pushed against an obstruction: full static-friction allowance.
             bound = p.sigma_k * sigma + p.breakaway_allowance
@@ -291,6 +306,21 @@ class RobustTaskMonitor(TaskMonitor):
         return self._update(fa, r, f_hat, slope, ds)
 
     # --- pieces of step() ---------------------------------------------------------------
+    def _moving(self, t: float, s: float, speed: float) -> bool:
+        """Whether the blade moves forward: its mean speed over the last _MOTION_SAMPLES
+        samples, from the position (m/s), is at least slow_motion_threshold. A speed sample
+        alone is not trusted at rest: an encoder's differentiated speed scatters by up to
+        0.6 mm/s there (independent set 4), twice the threshold, and each such sample read
+        as a restart used up the breakaway allowance before the blade moved."""
+        track = self._track
+        track.append((t, s))
+        if len(track) > _MOTION_SAMPLES:
+            del track[0]
+        t0, s0 = track[0]
+        if t0 == t:  # the first sample: only the speed is known
+            return speed >= self._rp.slow_motion_threshold
+        return s - s0 >= self._rp.slow_motion_threshold * (t - t0)
+
     def _classify(self, f_t: float, f_n: float, r: float, sigma: float,
                   allowance: float) -> Condition:
         """Table I on the normalized bound, plus the pile-up test against the reference."""

@@ -364,8 +364,11 @@ def test_the_chatter_of_first_engagement_is_neither_learned_nor_judged() -> None
     assert all(o.reason == Reason.RUN_IN and not o.updated for o in engaged)
     mu, fc = mon.estimate
     assert abs(mu * 2.0 + fc - 6.6) < 0.1
-    # Without the run-in the same trace raises a false BUNCHING (the livelock's first abort).
-    assert (conditions(run(robust(run_in=0.0), tr)) == Condition.BUNCHING).any()
+    # Without the run-in and without a breakaway allowance (which, decaying with travel,
+    # also stays whole while the blade chatters in place after its first start), the
+    # chatter is learned from: the livelock's cause.
+    outs = run(robust(run_in=0.0, breakaway_allowance=0.0), tr)
+    assert any(o.updated for o, s in zip(outs, tr["s"], strict=True) if s < 0.001)
 
 
 def test_a_blade_blocked_from_its_first_contact_is_caught_during_the_run_in() -> None:
@@ -764,3 +767,66 @@ def test_a_first_contact_shorter_than_persistence_restarts_the_run_in(k: int) ->
     t += DT
     out = mon.step(t, 5.5, 3.0, 0.002, None, 2.2e-3)
     assert (out.reason == Reason.RUN_IN) == (k < p.persistence)
+
+
+def _slow_restart(seed: int = 0, spikes: bool = False) -> dict[str, np.ndarray]:
+    """A slow cut (1 mm/s) that stops for 1.5 s and starts again: its static-friction peak
+    (+2.5 N, then decaying over 0.2 mm) comes once the blade has taken up 0.3 mm of the
+    tape's give, 0.3 s after the restart, when a breakaway decaying in time (tau 0.1 s)
+    would be down to 5 % (independent set 4's slow restarts). With `spikes`, the speed at
+    rest has single-sample spikes of 0.6 mm/s while the position stands still (an encoder's
+    differentiated speed)."""
+    tr = trace(8.0, speed=0.001, fn=3.0, noise=0.05, seed=seed)
+    t = tr["t"]
+    rest = (t >= 3.0) & (t < 4.5)
+    tr["speed"][rest] = 0.0
+    if spikes:
+        tr["speed"][rest & (np.arange(t.size) % 17 == 0)] = 0.0006
+    tr["s"] = np.cumsum(np.where(rest, 0.0, 0.001)) * DT
+    s_restart = float(tr["s"][np.argmax(t >= 4.5)])
+    travel = np.clip(tr["s"] - s_restart - 0.0003, 0.0, None)
+    peak = np.where((t >= 4.5) & (tr["s"] - s_restart >= 0.0003), 2.5 * np.exp(-travel / 0.0002),
+                    0.0)
+    tr["f_t"] = tr["f_t"] + peak
+    return tr
+
+
+@pytest.mark.parametrize("spikes", [False, True])
+def test_a_slow_restart_breakaway_decays_with_travel_not_only_time(spikes: bool) -> None:
+    """The allowance decays with time or travel since the restart, whichever is slower:
+    the slow restart's late peak is excused; with the time decay alone (breakaway_length
+    ~0) it reads as BUNCHING. Speed spikes at rest, which each read as a restart, do not
+    use the allowance up: the blade has not travelled."""
+    tr = _slow_restart(spikes=spikes)
+    assert not conditions(run(robust(), tr)).any()
+    assert (conditions(run(robust(breakaway_length=1e-9), tr)) == Condition.BUNCHING).any()
+
+
+def test_the_breakaway_allowance_is_the_slower_of_its_time_and_travel_decays() -> None:
+    """`bound` against the analytic allowance A exp(-min(dt / tau, ds / L)) after a
+    restart, at a slow and at a fast speed (the travel and the time decay bind). The
+    restart is the first sample whose position has advanced by slow_motion_threshold
+    times the motion test's span (4 sample intervals) since the rest."""
+    p = MonitorParams(estimator="robust", drift_margin=5.0)
+    for speed in (0.0005, 0.008):
+        mon = RobustTaskMonitor(p)
+        run(mon, trace(4.0, speed=0.004, noise=0.05))
+        s0 = mon.front
+        mu, fc = mon.estimate
+        for k in range(50):  # 0.5 s at rest, longer than rest_time
+            mon.step(4.01 + k * DT, mu * 3.0 + fc, 3.0, 0.0, True, s0)
+        t0 = 4.01 + 49 * DT
+        k_restart = math.ceil(4 * p.slow_motion_threshold / speed - 1e-9)
+        checked = 0
+        for k in range(1, 30):
+            t, s = t0 + k * DT, s0 + speed * k * DT
+            mon.step(t, mu * 3.0 + fc, 3.0, speed, True, s)
+            if k < k_restart:
+                continue
+            elapsed = min((k - k_restart) * DT / p.breakaway_tau,
+                          speed * (k - k_restart) * DT / p.breakaway_length)
+            want = p.sigma_k * mon.prediction_sigma(3.0) + p.breakaway_allowance * math.exp(
+                -elapsed)
+            assert mon.bound == pytest.approx(want, rel=1e-9), (speed, k)
+            checked += 1
+        assert checked > 20

@@ -183,13 +183,17 @@ def test_exact_thresholds_of_motion_contact_run_in_and_rest() -> None:
     assert out.reason != Reason.RUN_IN
     out = RobustTaskMonitor(p).step(0.01, 5.5, p.contact_threshold, 0.004)
     assert out.reason != Reason.NO_CONTACT  # |F_n| exactly at the contact threshold
-    # A stop exactly rest_time long makes the next motion a restart (breakaway expected).
-    mon = robust(run_in=0.0, rest_time=0.25)
-    mon.step(0.25, 5.5, 3.0, 0.004, True, 0.0)
-    for k in range(1, 25):
-        mon.step(0.25 + 0.01 * k, 5.5, 3.0, 0.004, True, 0.0001 * k)
-    mon.step(0.5, 5.5, 3.0, 0.0, True, 0.003)  # at rest from t = 0.5
-    assert mon.step(0.75, 5.5, 3.0, 0.004, True, 0.003).reason == Reason.SETTLING
+    # A stop at least rest_time long makes the next motion a restart (breakaway expected);
+    # the rest is timed from when the position stops advancing over the motion test's span.
+    for rest, restart in ((30, True), (20, False)):  # samples of standing still
+        mon = robust(run_in=0.0, rest_time=0.25)
+        for k in range(50):
+            mon.step(0.01 * (k + 1), 5.5, 3.0, 0.004, True, 4e-5 * k)
+        s = 4e-5 * 49
+        for k in range(rest):
+            mon.step(0.51 + 0.01 * k, 5.5, 3.0, 0.0, True, s)
+        out = mon.step(0.51 + 0.01 * rest, 5.5, 3.0, 0.004, True, s + 4e-5)
+        assert (out.reason == Reason.SETTLING) is restart, rest
 
 
 def test_the_front_edges_a_backoff_and_the_rejoin_point_exactly() -> None:
