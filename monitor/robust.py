@@ -72,9 +72,9 @@ _NOISE_MIN = 1e-6  # N^2: a floor so a noiseless trace keeps a finite normalized
 # A retreat from the front deeper than this is a back-off (the operator's are 1-4 mm);
 # shallower ones are the blade's chatter against the tape, which stays engaged.
 _BACKOFF = 3e-4  # m
-# The motion test spans this many samples (40 ms at 100 Hz): over a span of two, position
-# noise of a few um per sample (independent set 4) reads as motion at rest again.
-_MOTION_SAMPLES = 5
+# The motion test spans this many sample intervals (40 ms at 100 Hz): over one or two,
+# position noise of a few um per sample (independent set 4) reads as motion at rest again.
+_MOTION_SPAN = 4
 _P_MAX = 100.0  # ceiling on each variance (mixed units, as the kalman estimator's p_max)
 # Lift-off: |F_n| falling in _LIFT_BLOCKS successive blocks of _LIFT_BLOCK samples, each
 # block's mean below the one before by more than max(_LIFT_MIN_DROP, _LIFT_K sigma of the
@@ -110,7 +110,8 @@ class RobustTaskMonitor(TaskMonitor):
     __slots__ = (
         "_rp", "_ref", "_noise_var", "_e_prev", "_rest_since", "_t_restart",
         "_front", "_pending", "_count", "_s_last", "_rejoin", "_flagged", "_bound",
-        "_run_in_end", "_t_bunching", "_first_contact", "_model_var", "_track",
+        "_run_in_end", "_t_bunching", "_first_contact", "_model_var", "_track_t", "_track_s",
+        "_track_head",
         "_s_restart",
     )
 
@@ -130,7 +131,9 @@ class RobustTaskMonitor(TaskMonitor):
         self._pending = _NORMAL
         self._count = 0
         self._s_last = _NAN
-        self._track = []  # (t, s) of the last _MOTION_SAMPLES samples, oldest first
+        # Ring of the last _MOTION_SPAN (t, s); the head is the oldest (NaN: none yet).
+        self._track_t, self._track_s = [_NAN] * _MOTION_SPAN, [_NAN] * _MOTION_SPAN
+        self._track_head = 0
         self._rejoin = _NEG_INF
         self._flagged = _NORMAL
         self._bound = _NAN
@@ -180,7 +183,7 @@ class RobustTaskMonitor(TaskMonitor):
         new._bt = self._bt[:]
         new._bf = self._bf[:]
         new._health = self._health.copy()
-        new._track = self._track[:]
+        new._track_t, new._track_s = self._track_t[:], self._track_s[:]
         return new
 
     def step(self, t: float, f_t: float, f_n: float, speed: float,
@@ -307,17 +310,17 @@ class RobustTaskMonitor(TaskMonitor):
 
     # --- pieces of step() ---------------------------------------------------------------
     def _moving(self, t: float, s: float, speed: float) -> bool:
-        """Whether the blade moves forward: its mean speed over the last _MOTION_SAMPLES
-        samples, from the position (m/s), is at least slow_motion_threshold. A speed sample
-        alone is not trusted at rest: an encoder's differentiated speed scatters by up to
-        0.6 mm/s there (independent set 4), twice the threshold, and each such sample read
-        as a restart used up the breakaway allowance before the blade moved."""
-        track = self._track
-        track.append((t, s))
-        if len(track) > _MOTION_SAMPLES:
-            del track[0]
-        t0, s0 = track[0]
-        if t0 == t:  # the first sample: only the speed is known
+        """Whether the blade has moved forward at slow_motion_threshold or faster over the
+        last _MOTION_SPAN sample intervals, from the position (the speed sample itself
+        before the first _MOTION_SPAN samples). A speed sample alone is not trusted at
+        rest: an encoder's differentiated speed scatters by up to 0.6 mm/s there
+        (independent set 4), twice the threshold, and each such sample restarted the
+        timing of the rest."""
+        k = self._track_head
+        t0, s0 = self._track_t[k], self._track_s[k]  # _MOTION_SPAN samples ago
+        self._track_t[k], self._track_s[k] = t, s
+        self._track_head = k + 1 if k + 1 < _MOTION_SPAN else 0
+        if math.isnan(t0):
             return speed >= self._rp.slow_motion_threshold
         return s - s0 >= self._rp.slow_motion_threshold * (t - t0)
 
