@@ -70,6 +70,11 @@ class MonitorParams:
         breakaway_allowance: static-friction allowance on the residual at a restart from
             rest, decaying with breakaway_tau; also the allowance of a stalled blade (N).
         breakaway_tau: time constant of the breakaway allowance (s).
+        fc_min: the least cutting force F_c an estimate of the robust detector may hold
+            (N); an update below it is rejected whole, as a negative one is. Below the
+            domain's weakest tape (F_c 2 N, drifting by up to 0.7 N) with a margin: a
+            tear at the start of a cut, F_t near 0 N in contact, was otherwise learned
+            as the material (independent set 4).
         breakaway_length: travel constant of the breakaway allowance (m): it decays with
             the time and with the travel since the restart, whichever is slower.
         drift_mu: random-walk variance of mu per metre of fresh tape cut (1/m).
@@ -141,6 +146,7 @@ class MonitorParams:
     breakaway_allowance: float = param(3.0, unit="N", lo=0.0, hi=1000.0)
     breakaway_tau: float = param(0.1, unit="s", gt=0.0, hi=3600.0)
     breakaway_length: float = param(0.0004, unit="m", gt=0.0, hi=10.0)
+    fc_min: float = param(1.0, unit="N", lo=0.0, hi=1000.0)
     drift_mu: float = param(0.003, unit="1/m", lo=0.0, hi=1e3)
     drift_fc: float = param(0.03, unit="N^2/m", lo=0.0, hi=1e6)
     reference_ratio: float = param(0.005, unit="-", gt=0.0, hi=1.0)

@@ -47,7 +47,8 @@ equations). Per sample, in this order:
    gets no process noise: the data then hardly tell mu from F_c, and noise on the
    regressor would drag mu towards 0; mu also returns to its prior over
    ``mu_reversion_length`` of such cutting, F_c taking the difference (the prediction at
-   that |F_n| unchanged). Negative estimates are rejected whole, as in the paper.
+   that |F_n| unchanged). Negative estimates are rejected whole, as in the paper, and so
+   are estimates of F_c below fc_min (a tape that needs no force to cut is no tape).
 
 When a flagged anomaly ends (or turns into another kind), the tracker is re-anchored on the
 reference, which has not followed the anomaly; without that, a tracker that absorbed part
@@ -507,10 +508,10 @@ class RobustTaskMonitor(TaskMonitor):
             a = min(1.0, ds / p.mu_reversion_length)
             new = _revert(new, fa, a, p.mu0)
             ref = _revert(ref, fa, a, p.mu0)
-        if not _physical(new):
+        if not _physical(new, p.fc_min):
             return self._out(_NORMAL, f_hat, r, slope, False, _NEGATIVE)
         self._m, self._c, self._p11, self._p12, self._p22 = new
-        if _physical(ref):
+        if _physical(ref, p.fc_min):
             self._ref = ref
         return self._out(_NORMAL, f_hat, r, slope, True, _UPDATED)
 
@@ -521,10 +522,10 @@ def _hph(h: float, p11: float, p12: float, p22: float) -> float:
     return h * (p11 * h + p12) + (p12 * h + p22)
 
 
-def _physical(state: tuple[float, ...]) -> bool:
-    """Whether an estimate (mu, F_c, ...) is physical: mu >= 0 and F_c >= 0 (False for
-    NaN)."""
-    return state[0] >= 0.0 and state[1] >= 0.0
+def _physical(state: tuple[float, ...], fc_min: float = 0.0) -> bool:
+    """Whether an estimate (mu, F_c, ...) is physical: mu >= 0 and F_c >= fc_min (N; False
+    for NaN)."""
+    return state[0] >= 0.0 and state[1] >= fc_min
 
 
 def _revert(state: tuple[float, float, float, float, float], fa: float, a: float,

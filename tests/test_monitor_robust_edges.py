@@ -345,9 +345,9 @@ def test_an_update_making_mu_negative_is_rejected_and_reported_on_the_sample() -
 
 
 def test_a_small_cutting_force_is_physical() -> None:
-    mon = robust(run_in=0.0, breakaway_allowance=0.0, fc0=0.5)
-    out = mon.step(0.01, 0.56 * 2.0 + 0.5, 2.0, 0.004, True, 0.0)
-    assert out.reason == Reason.UPDATED and mon.estimate == (0.56, 0.5)
+    mon = robust(run_in=0.0, breakaway_allowance=0.0, fc0=1.0)  # fc_min exactly
+    out = mon.step(0.01, 0.56 * 2.0 + 1.0, 2.0, 0.004, True, 0.0)
+    assert out.reason == Reason.UPDATED and mon.estimate == (0.56, 1.0)
 
 
 @pytest.mark.parametrize(("state", "ok"), [
@@ -356,6 +356,31 @@ def test_a_small_cutting_force_is_physical() -> None:
     ((math.nan, 1.0), False), ((1.0, math.nan), False)])
 def test_an_estimate_is_physical_when_both_are_non_negative(state, ok: bool) -> None:
     assert _physical((*state, 0.1, 0.0, 0.1)) is ok
+
+
+@pytest.mark.parametrize(("fc", "ok"), [(1.0, True), (math.nextafter(1.0, 0.0), False),
+                                        (5.0, True), (math.nan, False)])
+def test_an_estimate_below_fc_min_is_not_physical(fc: float, ok: bool) -> None:
+    assert _physical((0.3, fc, 0.1, 0.0, 0.1), 1.0) is ok
+
+
+def test_a_tear_at_the_start_of_a_cut_is_not_learned_as_the_material() -> None:
+    """Independent set 4, trace 336: a tear as the run-in ends (F_t ~0.5 N, |F_n| ~0.3 N,
+    in contact) sat within the young estimate's wide bound and was learned, F_c -> 0.5 N;
+    the rest of the cut then read as BUNCHING. Estimates of F_c below fc_min are rejected.
+    (Here the 1 mm run-in ends at sample 34, 3 mm/s.)"""
+    def cut(p: MonitorParams) -> RobustTaskMonitor:
+        mon = RobustTaskMonitor(p)
+        rng = np.random.default_rng(3)
+        for k in range(400):
+            t, s = 0.01 * (k + 1), 0.003 * 0.01 * k
+            tearing = 34 <= k < 234
+            f_n = 0.3 if tearing else 3.0
+            f_t = 0.5 if tearing else 0.3 * 3.0 + 4.5
+            mon.step(t, f_t + rng.normal(0, 0.05), f_n + rng.normal(0, 0.05), 0.003, True, s)
+        return mon
+    assert cut(MonitorParams()).estimate[1] >= 1.0
+    assert cut(MonitorParams(fc_min=0.0)).estimate[1] < 1.0
 
 
 def test_without_positions_the_front_is_the_speed_integrated_from_zero() -> None:
