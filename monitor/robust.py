@@ -26,9 +26,11 @@ equations). Per sample, in this order:
 5. At rest (speed < slow_motion_threshold): only a residual above sigma_k sigma plus the
    static-friction allowance counts (a blade stalled against an obstruction, with the
    controller pushing); a deliberate stop lowers F_t and is never flagged.
-6. Moving: BUNCHING if r > sigma_k sigma + A(t); TEARING (F_n < 0) or SLIDING (F_n > 0) if
-   r < -(sigma_k sigma + A(t)); A(t) = breakaway_allowance exp(-(t - t_restart)/tau) is the
-   expected breakaway after a restart from rest. Gradual pile-ups: BUNCHING also if the
+6. Moving: BUNCHING if r > sigma_k sigma + A; TEARING (F_n < 0) or SLIDING (F_n > 0) if
+   r < -(sigma_k sigma + A); A = breakaway_allowance exp(-min((t - t_restart)/tau,
+   (s - s_restart)/breakaway_length)) is the expected breakaway after a restart from rest,
+   decaying with time or travel, whichever is slower (the rest and the restart timed from
+   the position over 40 ms, not from one speed sample). Gradual pile-ups: BUNCHING also if the
    tracker's prediction rises above a slow reference estimate's by more than
    drift_margin + sigma_k sigma_d (a rise of the resistance faster than the seam drifts).
    A SLIDING/TEARING reading while |F_n| falls steadily (the means of four successive
