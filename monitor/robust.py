@@ -114,8 +114,7 @@ class RobustTaskMonitor(TaskMonitor):
         "_rp", "_ref", "_noise_var", "_e_prev", "_rest_since", "_t_restart",
         "_front", "_pending", "_count", "_s_last", "_rejoin", "_flagged", "_bound",
         "_run_in_end", "_t_bunching", "_first_contact", "_model_var", "_track_t", "_track_s",
-        "_track_head",
-        "_s_restart",
+        "_track_head", "_s_restart",
     )
 
     def reinitialize(self) -> None:
@@ -281,7 +280,8 @@ class RobustTaskMonitor(TaskMonitor):
         # within 0.5 s of a restart with the time decay alone).
         decay = (t - self._t_restart) / p.breakaway_tau
         travel = (s - self._s_restart) / p.breakaway_length
-        elapsed = travel if travel < decay else decay  # the time's with no restart (NaN)
+        # (Before any restart the travel is NaN and the time's infinite decay is taken.)
+        elapsed = travel if travel < decay else decay
         allowance = p.breakaway_allowance * math.exp(-elapsed) if elapsed > 0.0 else (
             p.breakaway_allowance)
         if not moving:
