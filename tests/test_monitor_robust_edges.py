@@ -379,8 +379,10 @@ def test_a_tear_at_the_start_of_a_cut_is_not_learned_as_the_material() -> None:
             f_t = 0.5 if tearing else 0.3 * 3.0 + 4.5
             mon.step(t, f_t + rng.normal(0, 0.05), f_n + rng.normal(0, 0.05), 0.003, True, s)
         return mon
-    assert cut(MonitorParams()).estimate[1] >= 1.0
-    assert cut(MonitorParams(fc_min=0.0)).estimate[1] < 1.0
+    mon = cut(MonitorParams())
+    assert mon.estimate[1] >= 1.0 and mon.reference[1] >= 1.0
+    mon = cut(MonitorParams(fc_min=0.0))
+    assert mon.estimate[1] < 1.0 and mon.reference[1] < 1.0
 
 
 def test_without_positions_the_front_is_the_speed_integrated_from_zero() -> None:
@@ -508,3 +510,42 @@ def test_a_reading_exactly_at_k_sigma_is_not_excused(where: str) -> None:
         s += v * 0.01
         conds.append(mon.step(t, f_t, 2.0, v, True, s).condition)
     assert conds == [Condition.NORMAL] * 4 + [Condition.BUNCHING]
+
+
+def _rest_then_restart(rest_samples: int, advance: float) -> Reason:
+    """Exact binary arithmetic (0.25 s samples, slow_motion_threshold 0.25 m/s, rest_time
+    1 s): 8 samples moving at 1 m/s, `rest_samples` standing still, then one sample
+    `advance` further on; returns that sample's reason. The motion test's span is four
+    intervals (1 s): the rest starts at the first still sample whose span holds no motion
+    (the fourth, t = 3.0 s)."""
+    mon = robust(run_in=0.0, slow_motion_threshold=0.25, rest_time=1.0)
+    for k in range(1, 9):
+        mon.step(0.25 * k, 5.5, 3.0, 1.0, True, 0.25 * k)
+    for k in range(9, 9 + rest_samples):
+        mon.step(0.25 * k, 5.5, 3.0, 0.0, True, 2.0)
+    k = 9 + rest_samples
+    return mon.step(0.25 * k, 5.5, 3.0, 1.0, True, 2.0 + advance).reason
+
+
+def test_a_rest_of_exactly_rest_time_and_a_move_of_exactly_the_threshold_make_a_restart() -> None:
+    """The rest starts at t = 3.0 s; a move at t = 4.0 s (exactly rest_time later) of exactly
+    slow_motion_threshold times the span (0.25 m over 1 s) is a restart: the breakaway is
+    expected (SETTLING). One sample sooner, or less travel, is not."""
+    assert _rest_then_restart(7, 0.25) == Reason.SETTLING
+    assert _rest_then_restart(6, 0.25) != Reason.SETTLING
+    assert _rest_then_restart(7, 0.24) != Reason.SETTLING
+
+
+def test_the_breakaway_allowance_never_exceeds_its_full_value() -> None:
+    """Position noise may put the blade a hair behind its restart point while it moves:
+    the travel since the restart is then negative, and the allowance stays at
+    breakaway_allowance (exp of a positive number would exceed it)."""
+    p = MonitorParams(estimator="robust", drift_margin=5.0, run_in=0.0)
+    mon = RobustTaskMonitor(p)
+    for k in range(1, 60):  # a cut, then 0.5 s at rest
+        mon.step(0.01 * k, 5.68, 3.0, 0.004 if k < 10 else 0.0, True, 0.00004 * min(k, 9))
+    s0 = 0.00004 * 9
+    mon.step(0.60, 5.68, 3.0, 0.004, True, s0 + 0.0002)  # the restart (window sees motion)
+    mon.step(0.61, 5.68, 3.0, 0.004, True, s0 + 0.0002 - 1e-6)  # a hair behind it
+    assert mon.bound <= p.sigma_k * mon.prediction_sigma(3.0) + p.breakaway_allowance
+
