@@ -224,7 +224,10 @@ class RobustTaskMonitor(TaskMonitor):
             ds = 0.0
         self._s_last = s
         moving = speed >= p.slow_motion_threshold
-        if self._moving(t, s, speed):
+        # The rest and the restart are timed from the position, a sample is judged moving or
+        # at rest from its speed: the stalls of a stick-slipping cut are judged at rest but
+        # are no rest that earns a new breakaway.
+        if self._advancing(t, s, speed):
             if t - self._rest_since >= p.rest_time:
                 self._t_restart = t
                 self._s_restart = s
@@ -312,7 +315,7 @@ class RobustTaskMonitor(TaskMonitor):
         return self._update(fa, r, f_hat, slope, ds)
 
     # --- pieces of step() ---------------------------------------------------------------
-    def _moving(self, t: float, s: float, speed: float) -> bool:
+    def _advancing(self, t: float, s: float, speed: float) -> bool:
         """Whether the blade has moved forward at slow_motion_threshold or faster over the
         last _MOTION_SPAN sample intervals, from the position (the speed sample itself
         before the first _MOTION_SPAN samples). A speed sample alone is not trusted at
