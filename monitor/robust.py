@@ -25,7 +25,9 @@ equations). Per sample, in this order:
    (``run_in``): the blade engaging the tape chatters in place before it cuts.
 5. At rest (speed < slow_motion_threshold): only a residual above sigma_k sigma plus the
    static-friction allowance counts (a blade stalled against an obstruction, with the
-   controller pushing); a deliberate stop lowers F_t and is never flagged.
+   controller pushing), or one above sigma_k sigma while F_t climbs steadily for 0.4 s (a
+   stall: static friction holds a force, it does not keep raising it); a deliberate stop
+   lowers F_t and is never flagged.
 6. Moving: BUNCHING if r > sigma_k sigma + A; TEARING (F_n < 0) or SLIDING (F_n > 0) if
    r < -(sigma_k sigma + A); A = breakaway_allowance exp(-min((t - t_restart)/tau,
    (s - s_restart)/breakaway_length)) is the expected breakaway after a restart from rest,
@@ -78,6 +80,15 @@ _BACKOFF = 3e-4  # m
 # The motion test spans this many sample intervals (40 ms at 100 Hz): over one or two,
 # position noise of a few um per sample (independent set 4) reads as motion at rest again.
 _MOTION_SPAN = 4
+# A stall against an obstruction: F_t climbing while the blade stands, _RISE_BLOCKS
+# successive blocks of _RISE_BLOCK samples (0.4 s at 100 Hz), each block's mean above the one
+# before by more than max(_RISE_MIN, 2 sigma of the difference of two block means, half the
+# mean step). A
+# deliberate stop lets F_t relax; the stick before a breakaway, and a stick-slip's stalls,
+# climb for 0.15 s at most.
+_RISE_BLOCK = 10  # samples
+_RISE_BLOCKS = 4
+_RISE_MIN = 0.1  # N
 _P_MAX = 100.0  # ceiling on each variance (mixed units, as the kalman estimator's p_max)
 # Lift-off: |F_n| falling in _LIFT_BLOCKS successive blocks of _LIFT_BLOCK samples, each
 # block's mean below the one before by more than max(_LIFT_MIN_DROP, _LIFT_K sigma of the
@@ -114,7 +125,7 @@ class RobustTaskMonitor(TaskMonitor):
         "_rp", "_ref", "_noise_var", "_e_prev", "_rest_since", "_t_restart",
         "_front", "_pending", "_count", "_s_last", "_rejoin", "_flagged", "_bound",
         "_run_in_end", "_t_bunching", "_first_contact", "_model_var", "_track_t", "_track_s",
-        "_track_head", "_s_restart",
+        "_track_head", "_s_restart", "_ft_ring", "_ft_head",
     )
 
     def reinitialize(self) -> None:
@@ -136,6 +147,8 @@ class RobustTaskMonitor(TaskMonitor):
         # Ring of the last _MOTION_SPAN (t, s); the head is the oldest (NaN: none yet).
         self._track_t, self._track_s = [_NAN] * _MOTION_SPAN, [_NAN] * _MOTION_SPAN
         self._track_head = 0
+        self._ft_ring = [_NAN] * (_RISE_BLOCK * _RISE_BLOCKS)
+        self._ft_head = 0
         self._rejoin = _NEG_INF
         self._flagged = _NORMAL
         self._bound = _NAN
@@ -186,6 +199,7 @@ class RobustTaskMonitor(TaskMonitor):
         new._bf = self._bf[:]
         new._health = self._health.copy()
         new._track_t, new._track_s = self._track_t[:], self._track_s[:]
+        new._ft_ring = self._ft_ring[:]
         return new
 
     def step(self, t: float, f_t: float, f_n: float, speed: float,
@@ -210,6 +224,9 @@ class RobustTaskMonitor(TaskMonitor):
         dt = t - self._t_last if self._t_last > _NEG_INF else 0.0
         self._t_last = t
         slope = self._push(t, f_n)
+        k = self._ft_head  # F_t's ring for the stall test (_rising)
+        self._ft_ring[k] = f_t
+        self._ft_head = k + 1 if k + 1 < _RISE_BLOCK * _RISE_BLOCKS else 0
         fa = abs(f_n)
         m, c = self._m, self._c
         f_hat = m * fa + c
@@ -292,8 +309,14 @@ class RobustTaskMonitor(TaskMonitor):
             bound = p.sigma_k * sigma + p.breakaway_allowance
             self._bound = bound
             found = _BUNCHING if r > bound else _NORMAL
-            return self._judge(found, f_hat, r, slope, _NOT_MOVING,
-                               r > p.sigma_k * sigma)
+            excused = r > p.sigma_k * sigma
+            if excused and found is _NORMAL and self._rising():
+                # Above sigma_k sigma and still climbing: the blade is pushed against an
+                # obstruction, not held by static friction (independent sets 4 and 5: the
+                # blade creeps at 0-0.2 mm/s while F_t rises towards 8-20 N; the full
+                # allowance alone let 14 of 48 and 22 of 73 such stalls go unflagged).
+                found = _BUNCHING
+            return self._judge(found, f_hat, r, slope, _NOT_MOVING, excused)
         found = self._classify(f_t, f_n, r, sigma, allowance)
         if self._flagged and found is not self._flagged:
             # A flagged anomaly ended (or turned into another kind): the tracker may have
@@ -434,6 +457,20 @@ class RobustTaskMonitor(TaskMonitor):
             self._flagged = found
             return self._out(found, f_hat, r, slope, False, _ANOMALY)
         return self._out(_NORMAL, f_hat, r, slope, False, _ANOMALY)
+
+    def _rising(self) -> bool:
+        """Whether F_t has risen steadily over the last _RISE_BLOCKS blocks of _RISE_BLOCK
+        samples (constants above; sigma from the residual's noise estimate). False until
+        the ring is full (NaN compares false)."""
+        n, nb = _RISE_BLOCK, _RISE_BLOCKS
+        ring, h = self._ft_ring, self._ft_head  # h: the oldest sample
+        vals = [ring[(h + i) % (n * nb)] for i in range(n * nb)]  # oldest first
+        means = [sum(vals[j * n:(j + 1) * n]) / n for j in range(nb)]
+        # Every step at least half the mean step as well: a quick rise to a plateau that
+        # straddles block boundaries makes small steps at its ends, a steady climb does not.
+        step = max(_RISE_MIN, 2.0 * math.sqrt(2.0 * self._noise_var / n),
+                   0.5 * (means[-1] - means[0]) / (nb - 1))
+        return all(means[j + 1] > means[j] + step for j in range(nb - 1))
 
     def _lifting(self) -> bool:
         """Whether |F_n| has fallen steadily over the last _LIFT_BLOCKS * _LIFT_BLOCK

@@ -830,3 +830,31 @@ def test_the_breakaway_allowance_is_the_slower_of_its_time_and_travel_decays() -
             assert mon.bound == pytest.approx(want, rel=1e-9), (speed, k)
             checked += 1
         assert checked > 20
+
+
+def _stall(climb: float, duration: float, seed: int = 0) -> dict[str, np.ndarray]:
+    """A cut at 4 mm/s that stops at 3 s; from then F_t rises by `climb` N over `duration`
+    s and stays there while the blade stands still (an obstruction if it climbs for long,
+    static friction holding a force if it does not climb)."""
+    tr = trace(7.0, speed=0.004, fn=3.0, noise=0.05, seed=seed)
+    t = tr["t"]
+    stopped = t >= 3.0
+    tr["speed"][stopped] = 0.0
+    tr["s"] = np.cumsum(tr["speed"]) * DT
+    rise = climb * np.clip((t - 3.0) / duration, 0.0, 1.0)
+    tr["f_t"] = tr["f_t"] + np.where(stopped, rise, 0.0)
+    return tr
+
+
+def test_a_stall_whose_force_keeps_climbing_is_bunching_within_the_rest_allowance() -> None:
+    """At rest, an excess above sigma_k sigma that climbs steadily (here to 2.7 N over 2 s,
+    under the rest bound of sigma_k sigma plus the 3 N allowance, about 4.2 N) is an
+    obstruction: BUNCHING once it passes sigma_k sigma (about 1.2 N, 0.9 s into the climb).
+    The same excess reached within 0.15 s and then held (static friction) is not; neither
+    is a stop where F_t relaxes; nor, without the climb test, the climbing stall."""
+    climbing = conditions(run(robust(), _stall(2.7, 2.0)))
+    assert (climbing == Condition.BUNCHING).any()
+    first = np.argmax(climbing == Condition.BUNCHING) * DT + DT
+    assert 3.8 <= first <= 4.6, first
+    assert not conditions(run(robust(), _stall(2.7, 0.15))).any()
+    assert not conditions(run(robust(), _stall(-0.5, 0.3))).any()
