@@ -858,3 +858,13 @@ def test_a_stall_whose_force_keeps_climbing_is_bunching_within_the_rest_allowanc
     assert 3.8 <= first <= 4.6, first
     assert not conditions(run(robust(), _stall(2.7, 0.15))).any()
     assert not conditions(run(robust(), _stall(-0.5, 0.3))).any()
+    # A noiseless sensor whose reading creeps up at rest by 0.4 N/s (drift, the arm settling),
+    # already 1.5 N above the prediction: steady, but 0.04 N per block, under the 0.1 N floor.
+    creep = trace(7.0, speed=0.004, fn=3.0, noise=0.0)
+    creep["nt"][:] = 0.0
+    creep["nn"][:] = 0.0
+    t = creep["t"]
+    creep["speed"][t >= 3.0] = 0.0
+    creep["s"] = np.cumsum(creep["speed"]) * DT
+    creep["f_t"] = creep["f_t"] + np.where(t >= 3.0, 1.5 + 0.4 * (t - 3.0), 0.0)
+    assert not conditions(run(robust(), creep)).any()
