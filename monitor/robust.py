@@ -89,6 +89,7 @@ _MOTION_SPAN = 4
 _RISE_BLOCK = 10  # samples
 _RISE_BLOCKS = 4
 _RISE_MIN = 0.1  # N
+_RISE_SAMPLES = _RISE_BLOCK * _RISE_BLOCKS
 _P_MAX = 100.0  # ceiling on each variance (mixed units, as the kalman estimator's p_max)
 # Lift-off: |F_n| falling in _LIFT_BLOCKS successive blocks of _LIFT_BLOCK samples, each
 # block's mean below the one before by more than max(_LIFT_MIN_DROP, _LIFT_K sigma of the
@@ -147,7 +148,7 @@ class RobustTaskMonitor(TaskMonitor):
         # Ring of the last _MOTION_SPAN (t, s); the head is the oldest (NaN: none yet).
         self._track_t, self._track_s = [_NAN] * _MOTION_SPAN, [_NAN] * _MOTION_SPAN
         self._track_head = 0
-        self._ft_ring = [_NAN] * (_RISE_BLOCK * _RISE_BLOCKS)
+        self._ft_ring = [_NAN] * _RISE_SAMPLES
         self._ft_head = 0
         self._rejoin = _NEG_INF
         self._flagged = _NORMAL
@@ -226,7 +227,7 @@ class RobustTaskMonitor(TaskMonitor):
         slope = self._push(t, f_n)
         k = self._ft_head  # F_t's ring for the stall test (_rising)
         self._ft_ring[k] = f_t
-        self._ft_head = k + 1 if k + 1 < _RISE_BLOCK * _RISE_BLOCKS else 0
+        self._ft_head = k + 1 if k + 1 < _RISE_SAMPLES else 0
         fa = abs(f_n)
         m, c = self._m, self._c
         f_hat = m * fa + c
@@ -464,7 +465,7 @@ class RobustTaskMonitor(TaskMonitor):
         the ring is full (NaN compares false)."""
         n, nb = _RISE_BLOCK, _RISE_BLOCKS
         ring, h = self._ft_ring, self._ft_head  # h: the oldest sample
-        vals = [ring[(h + i) % (n * nb)] for i in range(n * nb)]  # oldest first
+        vals = ring[h:] + ring[:h]  # oldest first
         means = [sum(vals[j * n:(j + 1) * n]) / n for j in range(nb)]
         # Every step at least half the mean step as well: a quick rise to a plateau that
         # straddles block boundaries makes small steps at its ends, a steady climb does not.
