@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
+from mlicut.systems.plant_scratch import PlantScratch
 from mlicut.systems.signals import CMD_P
-from pydrake.common.value import AbstractValue
 from pydrake.math import RotationMatrix
 from pydrake.multibody.tree import Frame, JacobianWrtVariable
-from pydrake.systems.framework import LeafSystem, ValueProducer
+from pydrake.systems.framework import LeafSystem
 
 
 class GroundTaskModel(LeafSystem):
@@ -28,7 +28,7 @@ class GroundTaskModel(LeafSystem):
     Each period one damped-least-squares step of differential inverse kinematics moves the
     ghost's blade tip toward the commanded position while holding the orientation R_WT_des.
     `plant` is a finalized MultibodyPlant holding only the arm and tool (not simulated: its
-    Context, kept in a cache entry, is scratch for the kinematics).
+    Context, a PlantScratch, is scratch for the kinematics).
     """
 
     def __init__(self, plant, tip_frame: Frame, *, q0: np.ndarray, R_WT_des: RotationMatrix,
@@ -44,12 +44,7 @@ class GroundTaskModel(LeafSystem):
         self._upper = plant.GetPositionUpperLimits()
         self._command_port = self.DeclareVectorInputPort("command", 9)
         self._q_index = self.DeclareDiscreteState(np.asarray(q0, dtype=float).reshape(nq))
-        # Scratch plant Context per system Context (nothing mutable on self).
-        self._scratch = self.DeclareCacheEntry(
-            "plant_context",
-            ValueProducer(allocate=lambda: AbstractValue.Make(plant.CreateDefaultContext()),
-                          calc=lambda context, value: None),
-            {self.nothing_ticket()})
+        self._scratch = PlantScratch(plant)  # written before every use
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._step)
         self._q_port = self.DeclareStateOutputPort("ghost_positions", self._q_index)
 
@@ -61,8 +56,7 @@ class GroundTaskModel(LeafSystem):
 
     def _step(self, context, discrete_state) -> None:
         plant = self._plant
-        entry = self._scratch.get_mutable_cache_entry_value(context)
-        plant_context = entry.GetMutableValueOrThrow()
+        plant_context = self._scratch.context()
         q = context.get_discrete_state(self._q_index).get_value().copy()
         plant.SetPositions(plant_context, q)
         world = plant.world_frame()

@@ -14,8 +14,8 @@ posture term for the arm's seventh degree of freedom, and per-joint torque limit
 Per-tick cost matters (the whole diagram must run several times faster than real time):
 one periodic discrete update per control period, plain floats for the 3-vector maths, a
 handful of pydrake calls, torques in discrete state read out by a state output port (so the
-plant reads them without calling Python). Kinematics use a scratch plant Context held in a
-cache entry, one per context of this system (nothing mutable on `self`).
+plant reads them without calling Python). Kinematics use a scratch plant Context
+(mlicut.systems.plant_scratch), written before every use, so nothing carries over between calls.
 """
 
 from __future__ import annotations
@@ -25,6 +25,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from mlicut.systems.plant_scratch import PlantScratch
 from mlicut.systems.seam import Seam
 from mlicut.systems.signals import (
     CMD_F_N,
@@ -36,7 +37,6 @@ from mlicut.systems.signals import (
     NORMAL_MODE_FORCE,
     NORMAL_MODE_POSITION,
 )
-from pydrake.common.value import AbstractValue
 from pydrake.math import RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame, JacobianWrtVariable, ModelInstanceIndex
@@ -44,7 +44,6 @@ from pydrake.systems.framework import (
     Context,
     DiscreteValues,
     LeafSystem,
-    ValueProducer,
 )
 
 DEFAULT_F_N = 3.0  # N, the paper's force-controlled trials
@@ -288,16 +287,8 @@ class HybridForceController(LeafSystem):
         self._hold_keep = math.exp(-self._dt / g.i_plane_hold_time)  # fade per tick
         self._q_posture_list = self._q_posture.tolist()
 
-        # Scratch plant Context, one per Context of this system (allocated with it, cloned
-        # with it); never "computed", only written by the update before use.
-        self._scratch = self.DeclareCacheEntry(
-            description="scratch plant context",
-            value_producer=ValueProducer(
-                allocate=lambda: AbstractValue.Make(plant.CreateDefaultContext()),
-                calc=lambda context, value: None,
-            ),
-            prerequisites_of_calc={self.nothing_ticket()},
-        )
+        # Scratch plant Context for the kinematics, written before every use.
+        self._scratch = PlantScratch(plant)
 
     # --- Accessors ---------------------------------------------------------------------
     def get_estimated_state_input_port(self):
@@ -349,7 +340,7 @@ class HybridForceController(LeafSystem):
         f_m = f_T[2]
         ctrl = context.get_discrete_state(self._ctrl_index).get_value().tolist()
 
-        pctx = self._scratch.Eval(context)
+        pctx = self._scratch.context()
         if self._whole_plant:
             plant.SetPositionsAndVelocities(pctx, x)
         else:

@@ -27,13 +27,14 @@ from mlicut.systems.mli_contact_config import (
     MaterialParams,
 )
 from mlicut.systems.mli_contact_law import I_ONSET0, I_PROGRESS, I_TRUTH, ContactLaw
+from mlicut.systems.plant_scratch import PlantScratch
 from mlicut.systems.seam import Seam
 from pydrake.common.value import AbstractValue
 from pydrake.math import RotationMatrix
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce, MultibodyPlant
 from pydrake.multibody.tree import BodyIndex
-from pydrake.systems.framework import Context, LeafSystem, State, ValueProducer
+from pydrake.systems.framework import Context, LeafSystem, State
 
 __all__ = ["MECHANISM_CODES", "AnomalySpec", "ContactLaw", "MaterialParams", "MliContactPlant"]
 
@@ -114,20 +115,15 @@ class MliContactPlant(LeafSystem):
 
         # --- Ports and state. ---
         # Input: the plant's state, turned into the cutter pose and velocity by the plant's
-        # own C++ kinematics on a scratch plant Context kept in this system's cache (one per
-        # Context of this system, so two Contexts do not interfere). Measured cheaper than
+        # own C++ kinematics on a scratch plant Context (mlicut.systems.plant_scratch). Measured
+        # cheaper than
         # reading the plant's body_poses / body_spatial_velocities lists, which pybind copies
         # into Python whole on every Eval (≈12.6 µs vs ≈7 µs per tick for 12 bodies).
         self._plant = plant
         self._body = plant.get_body(BodyIndex(bi))
         self._plant_state_port = self.DeclareVectorInputPort(
             "plant_state", plant.num_multibody_states())
-        self._scratch = self.DeclareCacheEntry(
-            "scratch plant context",
-            ValueProducer(allocate=lambda: AbstractValue.Make(plant.CreateDefaultContext()),
-                          calc=lambda context, value: None),
-            prerequisites_of_calc={self.nothing_ticket()},
-        )
+        self._scratch = PlantScratch(plant)
 
         # One force object reused across ticks: set_value copies it into the C++ state, so
         # mutating it afterwards cannot affect any Context (it is scratch, not state).
@@ -224,7 +220,7 @@ class MliContactPlant(LeafSystem):
         # schedule is evaluated at t + h: a logger then sees the truth of its own time.
         t = context.get_time() + self._h
         plant, body = self._plant, self._body
-        pc = self._scratch.Eval(context)  # scratch: written here before every use
+        pc = self._scratch.context()  # scratch: q and v written here before every use
         plant.SetPositionsAndVelocities(pc, self._plant_state_port.Eval(context))
         X = plant.EvalBodyPoseInWorld(pc, body).GetAsMatrix34().tolist()
         V = plant.EvalBodySpatialVelocityInWorld(pc, body).get_coeffs().tolist()

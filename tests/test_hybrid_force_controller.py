@@ -352,7 +352,6 @@ def test_two_contexts_do_not_interfere(arm):
         tau_b = _step(ctrl, b)
         np.testing.assert_array_equal(_step(ctrl, a), ref_taus[k])
         assert not np.allclose(tau_b, ref_taus[k])
-    assert ctrl._scratch.Eval(a) is not ctrl._scratch.Eval(b)
 
 
 def test_excitation_varies_set_point_only_when_low_observability(arm):

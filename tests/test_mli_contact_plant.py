@@ -589,7 +589,8 @@ def test_two_contexts_do_not_interfere():
     np.testing.assert_array_equal(outputs(s1), alone[0.02])
     np.testing.assert_array_equal(outputs(s2), alone[0.0195])
     assert not np.array_equal(alone[0.02], alone[0.0195])
-    # A cloned Context carries its own copy of the scratch plant context.
+    # A cloned Context continues exactly as the original (the kinematics scratch carries
+    # nothing between ticks).
     c1 = s1.get_context().Clone()
     s1.AdvanceTo(2.6)
     sim3 = Simulator(diagram, c1)
