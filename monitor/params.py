@@ -75,6 +75,14 @@ class MonitorParams:
             domain's weakest tape (F_c 2 N, drifting by up to 0.7 N) with a margin: a
             tear at the start of a cut, F_t near 0 N in contact, was otherwise learned
             as the material (independent set 4).
+        mu_min: the least kinetic friction coefficient of any tape (-): with fc_min, a
+            cutting force F_t below fc_min + mu_min |F_n| (by more than sigma_k times the
+            sensor noise) is a loss of cutting force, whatever the estimate. Below the
+            domain's least mu_k (0.25, drifting by up to 0.1) with a margin, as fc_min.
+        loss_fraction: a TEARING/SLIDING reading needs F_t below the prediction by at least
+            this fraction of the estimated F_c as well as by the normalized bound (-): the
+            domain's tears and slips leave at most 30 % of F_c, so a real loss drops F_t by
+            70 % of F_c or more; 0.4 still flags one when F̂_c is 1.75 times the true F_c.
         breakaway_length: travel constant of the breakaway allowance (m): it decays with
             the time and with the travel since the restart, whichever is slower.
         drift_mu: random-walk variance of mu per metre of fresh tape cut (1/m).
@@ -147,6 +155,8 @@ class MonitorParams:
     breakaway_tau: float = param(0.1, unit="s", gt=0.0, hi=3600.0)
     breakaway_length: float = param(0.0004, unit="m", gt=0.0, hi=10.0)
     fc_min: float = param(1.0, unit="N", lo=0.0, hi=1000.0)
+    mu_min: float = param(0.1, unit="-", lo=0.0, hi=10.0)
+    loss_fraction: float = param(0.4, unit="-", lo=0.0, hi=1.0)
     drift_mu: float = param(0.003, unit="1/m", lo=0.0, hi=1e3)
     drift_fc: float = param(0.03, unit="N^2/m", lo=0.0, hi=1e6)
     reference_ratio: float = param(0.005, unit="-", gt=0.0, hi=1.0)

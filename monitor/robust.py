@@ -29,7 +29,10 @@ equations). Per sample, in this order:
    stall: static friction holds a force, it does not keep raising it); a deliberate stop
    lowers F_t and is never flagged.
 6. Moving: BUNCHING if r > sigma_k sigma + A; TEARING (F_n < 0) or SLIDING (F_n > 0) if
-   r < -(sigma_k sigma + A); A = breakaway_allowance exp(-min((t - t_restart)/tau,
+   r < -max(sigma_k sigma + A, loss_fraction F̂_c) (a loss of cutting force loses a good part
+   of F_c), or if F_t is below what any tape takes to cut, fc_min + mu_min |F_n|, by more
+   than sigma_k times the sensor noise (judged however uncertain the estimate still is);
+   A = breakaway_allowance exp(-min((t - t_restart)/tau,
    (s - s_restart)/breakaway_length)) is the expected breakaway after a restart from rest,
    decaying with time or travel, whichever is slower (the rest and the restart timed from
    the position over 40 ms, not from one speed sample). Gradual pile-ups: BUNCHING also if the
@@ -356,16 +359,36 @@ class RobustTaskMonitor(TaskMonitor):
 
     def _classify(self, f_t: float, f_n: float, r: float, sigma: float,
                   allowance: float) -> Condition:
-        """Table I on the normalized bound, plus the pile-up test against the reference."""
-        bound = self._rp.sigma_k * sigma + allowance
+        """Table I on the normalized bound, plus the pile-up test against the reference.
+
+        A loss of cutting force (TEARING, SLIDING) must also be a loss: F_t below the
+        prediction by at least loss_fraction of F̂_c (the domain's tears and slips leave at
+        most 30 % of F_c; a material that cuts a little easier than predicted is not a
+        loss), or F_t below what any tape takes to cut (`_below_any_tape`), however
+        uncertain the estimate still is."""
+        p = self._rp
+        bound = p.sigma_k * sigma + allowance
         self._bound = bound
         if r > bound or self._above_reference(f_t, f_n, allowance):
             return _BUNCHING
-        if f_n > 0.0 and r < -bound:
-            return _SLIDING
-        if f_n < 0.0 and r < -bound:
-            return _TEARING
+        loss = p.loss_fraction * self._c
+        if r < -(bound if bound > loss else loss) or self._below_any_tape(f_t, f_n):
+            if f_n > 0.0:
+                return _SLIDING
+            if f_n < 0.0:
+                return _TEARING
         return _NORMAL
+
+    def _below_any_tape(self, f_t: float, f_n: float) -> bool:
+        """Whether F_t (N) is below fc_min + mu_min |F_n|, the least force any tape of the
+        domain takes to cut at this normal force, by more than sigma_k times the sensor
+        noise. An estimate learned over the first second of a cut has a prior-wide sigma,
+        and a tear or slip there went unflagged and was learned as the material
+        (independent sets 4 and 5), which then read BUNCHING for the rest of the cut."""
+        p = self._rp
+        deficit = p.fc_min + p.mu_min * abs(f_n) - f_t
+        # Squared, to spare a sqrt per sample: deficit > sigma_k * sqrt(noise_var).
+        return deficit > 0.0 and deficit * deficit > p.sigma_k * p.sigma_k * self._noise_var
 
     def _at_front(self, s: float, moving: bool) -> bool:
         """Whether the blade at s (m) cuts fresh tape. After it has been behind the front

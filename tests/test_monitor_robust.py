@@ -190,7 +190,7 @@ def test_a_shallow_retreat_costs_only_its_own_depth_of_judging() -> None:
 def test_noise_is_estimated_online_and_one_tuning_serves_both(sigma: float) -> None:
     tr = trace(40.0, noise=sigma, seed=3)
     slip = (tr["t"] >= 25.0) & (tr["t"] < 27.0)
-    tr["f_t"][slip] -= 1.5  # a slip that leaves 1.5 N of residual (below Table II's 1.8)
+    tr["f_t"][slip] -= 0.7 * FC  # a slip that leaves 30 % of F_c, the domain's most
     mon = robust()
     cond = conditions(run(mon, tr))
     # oracle: the residual's noise is sqrt(sigma_t^2 + mu^2 sigma_n^2)
@@ -199,6 +199,50 @@ def test_noise_is_estimated_online_and_one_tuning_serves_both(sigma: float) -> N
     assert (cond[slip] == Condition.SLIDING).any()
     assert not cond[~slip & (tr["t"] < 25.0)].any()
     assert not (cond == Condition.BUNCHING).any()
+
+
+@pytest.mark.parametrize("sigma", [0.05, 0.2])
+def test_a_loss_is_a_loss_of_a_good_part_of_the_cutting_force(sigma: float) -> None:
+    """F_t falling by less than loss_fraction of F_c is a material that cuts a little easier,
+    not a tear or a slip, even where the normalized bound alone would flag it; a fall by
+    more is flagged. Oracle: the bound alone (loss_fraction = 0) flags the small fall, so
+    the test is not vacuous."""
+    p = MonitorParams()
+    tr = trace(40.0, noise=sigma, seed=3)
+    easier = (tr["t"] >= 25.0) & (tr["t"] < 30.0)
+    small = 0.95 * p.loss_fraction * FC  # 1.52 N at F_c = 4 N
+    tr["f_t"][easier] -= small
+    assert (conditions(run(robust(loss_fraction=0.0), tr))[easier] == Condition.SLIDING).any()
+    # (Its end, a step back up by 1.5 N, is another matter: only the fall is tested.)
+    assert not conditions(run(robust(), tr))[tr["t"] < 30.0].any()
+    tr["f_t"][easier] -= 0.3 * p.loss_fraction * FC  # now 1.25 loss_fraction of F_c
+    cond = conditions(run(robust(), tr))
+    assert (cond[easier] == Condition.SLIDING).any()
+    assert not cond[tr["t"] < 25.0].any()
+
+
+@pytest.mark.parametrize("sigma", [0.05, 0.2])
+def test_a_force_below_any_tape_is_a_loss_even_for_an_estimate_still_at_its_prior(
+        sigma: float) -> None:
+    """A slip right after the run-in, before anything is learned: the prior is wide, so the
+    normalized bound cannot flag it, and without the floor the estimate learns the slip as
+    the material. F_t = 0.4 N at |F_n| = 3 N is below fc_min + mu_min |F_n| = 1.3 N:
+    SLIDING, and nothing learned. Oracle: with the floor at zero (fc_min = mu_min = 0) the
+    same slip is not flagged."""
+    tr = trace(12.0, noise=sigma, seed=5)
+    t = tr["t"]
+    slip = (t >= 0.21) & (t < 3.0)  # the run-in (1 mm at 5 mm/s) ends at 0.2 s
+    tr["f_t"][slip] = 0.4 + sigma * np.random.default_rng(1).standard_normal(slip.sum())
+    prior = MonitorParams()
+    f_hat_prior = prior.mu0 * 3.0 + prior.fc0
+    end = int(np.nonzero(slip)[0][-1])
+    outs = run(robust(), tr)
+    cond = conditions(outs)
+    assert (cond[slip] == Condition.SLIDING).any()
+    assert not (cond == Condition.BUNCHING).any()
+    assert outs[end].f_t_hat == pytest.approx(f_hat_prior, abs=0.1)  # nothing learned
+    off = run(robust(fc_min=0.0, mu_min=0.0), tr)
+    assert not (conditions(off)[slip] == Condition.SLIDING).any()
 
 
 def test_a_gradual_pile_up_is_caught_and_natural_drift_is_not() -> None:

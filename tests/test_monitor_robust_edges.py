@@ -336,7 +336,8 @@ def test_after_a_gap_longer_than_tau_the_noise_estimate_takes_the_new_difference
 
 
 def test_an_update_making_mu_negative_is_rejected_and_reported_on_the_sample() -> None:
-    mon = robust(run_in=0.0, breakaway_allowance=0.0)
+    # (mu_min = 0: F_t = 1 N at F_n = 10 N is otherwise below any tape, a SLIDING reading.)
+    mon = robust(run_in=0.0, breakaway_allowance=0.0, mu_min=0.0)
     out = mon.step(0.01, 1.0, 10.0, 0.004, True, 0.0)  # F_t far below mu0 |F_n| + F_c
     assert out.reason == Reason.NEGATIVE_ESTIMATE and out.updated is False
     assert mon.estimate == (0.56, 4.0)
