@@ -35,9 +35,11 @@ equations). Per sample, in this order:
    A = breakaway_allowance exp(-min((t - t_restart)/tau,
    (s - s_restart)/breakaway_length)) is the expected breakaway after a restart from rest,
    decaying with time or travel, whichever is slower (the rest and the restart timed from
-   the position over 40 ms, not from one speed sample). Gradual pile-ups: BUNCHING also if the
-   tracker's prediction rises above a slow reference estimate's by more than
-   drift_margin + sigma_k sigma_d (a rise of the resistance faster than the seam drifts).
+   the position over 40 ms, not from one speed sample; a rest ends only after four
+   successive samples advancing, so one jittered position sample does not end it).
+   Gradual pile-ups: BUNCHING also if the tracker's prediction rises above a slow
+   reference estimate's by more than drift_margin + sigma_k sigma_d (a rise of the
+   resistance faster than the seam drifts).
    A SLIDING/TEARING reading while |F_n| falls steadily (the means of four successive
    40 ms blocks each below the one before) is the blade being lifted out of the tape, F_t falling
    with it: it counts as a normal reading (``lifting``).
@@ -129,7 +131,7 @@ class RobustTaskMonitor(TaskMonitor):
         "_rp", "_ref", "_noise_var", "_e_prev", "_rest_since", "_t_restart",
         "_front", "_pending", "_count", "_s_last", "_rejoin", "_flagged", "_bound",
         "_run_in_end", "_t_bunching", "_first_contact", "_model_var", "_track_t", "_track_s",
-        "_track_head", "_s_restart", "_ft_ring", "_ft_head",
+        "_track_head", "_s_restart", "_ft_ring", "_ft_head", "_advance_run",
     )
 
     def reinitialize(self) -> None:
@@ -144,6 +146,7 @@ class RobustTaskMonitor(TaskMonitor):
         self._rest_since = _NEG_INF  # the blade starts at rest
         self._t_restart = _NEG_INF
         self._s_restart = _NAN  # the position at the last restart (m)
+        self._advance_run = 0  # successive samples advancing, while at rest
         self._front = _NEG_INF
         self._pending = _NORMAL
         self._count = 0
@@ -249,12 +252,16 @@ class RobustTaskMonitor(TaskMonitor):
         # at rest from its speed: the stalls of a stick-slipping cut are judged at rest but
         # are no rest that earns a new breakaway.
         if self._advancing(t, s, speed):
-            if t - self._rest_since >= p.rest_time:
+            if self._advance_run == 0 and t - self._rest_since >= p.rest_time:
                 self._t_restart = t
                 self._s_restart = s
-            self._rest_since = _INF
-        elif self._rest_since == _INF:
-            self._rest_since = t
+            self._advance_run += 1
+            if self._advance_run >= _MOTION_SPAN:
+                self._rest_since = _INF
+        else:
+            self._advance_run = 0
+            if self._rest_since == _INF:
+                self._rest_since = t
         if in_contact is None:
             # After the first contact a cutting resistance also means contact: a shallow
             # position-mode cut (or a sinking blade) can cut at F_t ~ 5 N with |F_n| under

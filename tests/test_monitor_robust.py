@@ -846,6 +846,39 @@ def test_a_slow_restart_breakaway_decays_with_travel_not_only_time(spikes: bool)
     assert (conditions(run(robust(breakaway_length=1e-9), tr)) == Condition.BUNCHING).any()
 
 
+def _short_stop(jitter: bool) -> dict[str, np.ndarray]:
+    """A cut at 5 mm/s that stops for 0.25 s (just over rest_time) and starts again with a
+    breakaway of +2.5 N decaying over 0.15 s. With `jitter`, the encoder's position jumps
+    20 um ahead for one sample in the middle of the stop (position noise of a few um per
+    sample, independent set 4), which alone reads as the blade advancing."""
+    tr = trace(6.0, speed=0.005, noise=0.05, seed=2)
+    t = tr["t"]
+    stop = (t >= 3.0) & (t < 3.25)
+    tr["speed"][stop] = 0.0
+    tr["s"] = np.cumsum(np.where(stop, 0.0, 0.005)) * DT
+    if jitter:
+        tr["s"][np.argmax(t >= 3.12)] += 2e-5
+    tr["f_t"] = tr["f_t"] + np.where(t >= 3.25, 2.5 * np.exp(-(t - 3.25) / 0.15), 0.0)
+    return tr
+
+
+@pytest.mark.parametrize("jitter", [False, True])
+def test_one_sample_of_position_jitter_does_not_end_a_rest(jitter: bool) -> None:
+    """A rest ends only when the blade has advanced over _MOTION_SPAN successive samples: a
+    single jittered position sample in the middle of a 0.25 s stop used to end the rest,
+    so the real restart 0.13 s later followed no rest of rest_time, earned no breakaway
+    allowance, and its static-friction peak read as BUNCHING (independent set 4: 12 false
+    alarms within 0.5 s of a restart on the development seeds). Oracle: the restart is
+    where the stop ends, with or without the jitter; and without the allowance the peak
+    does read as BUNCHING, so the trace tests something."""
+    tr = _short_stop(jitter)
+    mon = robust()
+    outs = run(mon, tr)
+    assert not conditions(outs).any()
+    assert 3.25 <= mon._t_restart <= 3.25 + 4 * DT  # the restart, not the jitter
+    assert (conditions(run(robust(breakaway_allowance=0.0), tr)) == Condition.BUNCHING).any()
+
+
 def test_the_breakaway_allowance_is_the_slower_of_its_time_and_travel_decays() -> None:
     """`bound` against the analytic allowance A exp(-min(dt / tau, ds / L)) after a
     restart, at a slow and at a fast speed (the travel and the time decay bind). The
