@@ -550,3 +550,17 @@ def test_the_breakaway_allowance_never_exceeds_its_full_value() -> None:
     mon.step(0.61, 5.68, 3.0, 0.004, True, s0 + 0.0002 - 1e-6)  # a hair behind it
     assert mon.bound <= p.sigma_k * mon.prediction_sigma(3.0) + p.breakaway_allowance
 
+
+
+@pytest.mark.parametrize("f_n", [3.0, -10.0])
+def test_the_floor_below_any_tape_is_fc_min_plus_mu_min_fn_less_sigma_k_noise(
+        f_n: float) -> None:
+    """The boundary of `_below_any_tape`, by hand: F_t below fc_min + mu_min |F_n| by more
+    than sigma_k times the noise estimate (noise0 before any learning) is below any tape;
+    by less, or above, is not. |F_n| either sign (tension too)."""
+    p = MonitorParams()
+    mon = robust()
+    edge = p.fc_min + p.mu_min * abs(f_n) - p.sigma_k * p.noise0
+    assert mon._below_any_tape(edge - 1e-6, f_n)
+    assert not mon._below_any_tape(edge + 1e-6, f_n)
+    assert not mon._below_any_tape(p.fc_min + p.mu_min * abs(f_n) + 1.0, f_n)
