@@ -378,6 +378,8 @@ class RobustTaskMonitor(TaskMonitor):
         self._bound = bound
         if r > bound or self._above_reference(f_t, f_n, allowance):
             return _BUNCHING
+        if r >= 0.0:  # F_t at or above its prediction: no loss
+            return _NORMAL
         loss = p.loss_fraction * self._c
         if r < -(bound if bound > loss else loss) or self._below_any_tape(f_t, f_n):
             if f_n > 0.0:
