@@ -846,18 +846,20 @@ def test_a_slow_restart_breakaway_decays_with_travel_not_only_time(spikes: bool)
     assert (conditions(run(robust(breakaway_length=1e-9), tr)) == Condition.BUNCHING).any()
 
 
-def _short_stop(jitter: bool) -> dict[str, np.ndarray]:
+def _short_stop(jitter: bool, hold: int = 1) -> dict[str, np.ndarray]:
     """A cut at 5 mm/s that stops for 0.25 s (just over rest_time) and starts again with a
     breakaway of +2.5 N decaying over 0.15 s. With `jitter`, the encoder's position jumps
     20 um ahead for one sample in the middle of the stop (position noise of a few um per
-    sample, independent set 4), which alone reads as the blade advancing."""
+    sample, independent set 4), which alone reads as the blade advancing; with `hold` > 1 it
+    stays ahead for that many samples, each of which then reads as advancing."""
     tr = trace(6.0, speed=0.005, noise=0.05, seed=2)
     t = tr["t"]
     stop = (t >= 3.0) & (t < 3.25)
     tr["speed"][stop] = 0.0
     tr["s"] = np.cumsum(np.where(stop, 0.0, 0.005)) * DT
     if jitter:
-        tr["s"][np.argmax(t >= 3.12)] += 2e-5
+        j = int(np.argmax(t >= 3.12))
+        tr["s"][j:j + hold] += 2e-5
     tr["f_t"] = tr["f_t"] + np.where(t >= 3.25, 2.5 * np.exp(-(t - 3.25) / 0.15), 0.0)
     return tr
 
@@ -877,6 +879,32 @@ def test_one_sample_of_position_jitter_does_not_end_a_rest(jitter: bool) -> None
     assert not conditions(outs).any()
     assert 3.25 <= mon._t_restart <= 3.25 + 4 * DT  # the restart, not the jitter
     assert (conditions(run(robust(breakaway_allowance=0.0), tr)) == Condition.BUNCHING).any()
+
+
+@pytest.mark.parametrize("hold", [2, 3, 4])
+def test_a_rest_ends_after_four_samples_advancing_and_not_before(hold: int) -> None:
+    """The boundary of the rest's end: two or three samples of jitter inside the stop leave
+    the rest running (the real restart gets its allowance, nothing flagged); four end it, so
+    the restart 0.09 s later follows a stop shorter than rest_time, earns no allowance, and
+    its peak reads as BUNCHING (the defined meaning of 40 ms of advance: motion)."""
+    flagged = (conditions(run(robust(), _short_stop(True, hold))) == Condition.BUNCHING).any()
+    assert flagged == (hold >= 4)
+
+
+def test_the_first_motion_of_a_cut_is_a_restart_from_rest() -> None:
+    """The blade starts at rest: its first advance is a restart, so while the breakaway
+    settles nothing is learned (reason SETTLING) and a static-friction peak at the very
+    start (run_in = 0) is not learned into the prior-wide estimate. Oracle: the estimate
+    at the end of the peak is still the prior exactly; learning any of the peak's samples
+    would have raised F̂_c by a good part of its 2.5 N."""
+    p = MonitorParams()
+    tr = trace(4.0, noise=0.05, seed=4)
+    t = tr["t"]
+    tr["f_t"] = tr["f_t"] + 2.5 * np.exp(-(t - t[0]) / 0.05)
+    mon = robust(run_in=0.0)
+    outs = run(mon, tr)
+    assert all(o.reason == Reason.SETTLING and not o.updated for o in outs[:5])
+    assert (outs[4].mu_hat, outs[4].fc_hat) == (p.mu0, p.fc0)
 
 
 def test_the_breakaway_allowance_is_the_slower_of_its_time_and_travel_decays() -> None:
