@@ -250,7 +250,9 @@ class RobustTaskMonitor(TaskMonitor):
         moving = speed >= p.slow_motion_threshold
         # The rest and the restart are timed from the position, a sample is judged moving or
         # at rest from its speed: the stalls of a stick-slipping cut are judged at rest but
-        # are no rest that earns a new breakaway.
+        # are no rest that earns a new breakaway. A rest ends only after _MOTION_SPAN samples
+        # advancing (one jittered position sample inside a stop is no motion, independent
+        # set 4); the restart is the first of them.
         if self._advancing(t, s, speed):
             if self._advance_run == 0 and t - self._rest_since >= p.rest_time:
                 self._t_restart = t
