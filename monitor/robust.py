@@ -36,7 +36,8 @@ equations). Per sample, in this order:
    (s - s_restart)/breakaway_length)) is the expected breakaway after a restart from rest,
    decaying with time or travel, whichever is slower (the rest and the restart timed from
    the position over 40 ms, not from one speed sample; a rest ends only after four
-   successive samples advancing, so one jittered position sample does not end it).
+   successive samples advancing, so a jittered position sample does not end it, or once it
+   has crept by slow_motion_threshold times rest_time, so a slow noisy cut is no rest).
    Gradual pile-ups: BUNCHING also if the tracker's prediction rises above a slow
    reference estimate's by more than drift_margin + sigma_k sigma_d (a rise of the
    resistance faster than the seam drifts).
@@ -131,7 +132,7 @@ class RobustTaskMonitor(TaskMonitor):
         "_rp", "_ref", "_noise_var", "_e_prev", "_rest_since", "_t_restart",
         "_front", "_pending", "_count", "_s_last", "_rejoin", "_flagged", "_bound",
         "_run_in_end", "_t_bunching", "_first_contact", "_model_var", "_track_t", "_track_s",
-        "_track_head", "_s_restart", "_ft_ring", "_ft_head", "_advance_run",
+        "_track_head", "_s_restart", "_ft_ring", "_ft_head", "_advance_run", "_s_rest",
     )
 
     def reinitialize(self) -> None:
@@ -146,7 +147,8 @@ class RobustTaskMonitor(TaskMonitor):
         self._rest_since = _NEG_INF  # the blade starts at rest
         self._t_restart = _NEG_INF
         self._s_restart = _NAN  # the position at the last restart (m)
-        self._advance_run = 0  # successive samples advancing, while at rest
+        self._advance_run = 0  # successive samples advancing
+        self._s_rest = _NAN  # where the current rest began (m)
         self._front = _NEG_INF
         self._pending = _NORMAL
         self._count = 0
@@ -251,19 +253,24 @@ class RobustTaskMonitor(TaskMonitor):
         # The rest and the restart are timed from the position, a sample is judged moving or
         # at rest from its speed: the stalls of a stick-slipping cut are judged at rest but
         # are no rest that earns a new breakaway. A rest ends only after _MOTION_SPAN samples
-        # advancing (one jittered position sample inside a stop is no motion, independent
+        # advancing (a jittered position sample inside a stop is no motion, independent
         # set 4); the restart is the first of them.
+        # A rest may not creep: net travel from where it began beyond what the threshold
+        # speed covers in rest_time times it again from here (a slow cut whose position
+        # scatters fails the 40 ms test now and then, and is no rest).
+        creeping = s - self._s_rest > p.slow_motion_threshold * p.rest_time
         if self._advancing(t, s, speed):
             if self._advance_run == 0 and t - self._rest_since >= p.rest_time:
                 self._t_restart = t
                 self._s_restart = s
             self._advance_run += 1
-            if self._advance_run >= _MOTION_SPAN:
+            if self._advance_run >= _MOTION_SPAN or creeping:
                 self._rest_since = _INF
         else:
             self._advance_run = 0
-            if self._rest_since == _INF:
+            if self._rest_since == _INF or creeping:
                 self._rest_since = t
+                self._s_rest = s
         if in_contact is None:
             # After the first contact a cutting resistance also means contact: a shallow
             # position-mode cut (or a sinking blade) can cut at F_t ~ 5 N with |F_n| under

@@ -891,6 +891,34 @@ def test_a_rest_ends_after_four_samples_advancing_and_not_before(hold: int) -> N
     assert flagged == (hold >= 4)
 
 
+@pytest.mark.parametrize(("speed", "noise"), [(0.00035, 4e-6), (0.0005, 1e-5)])
+def test_a_slow_cut_with_position_noise_is_no_train_of_restarts(speed: float,
+                                                                 noise: float) -> None:
+    """A steady cut just above slow_motion_threshold whose encoder position scatters by a
+    few um: the 40 ms advance test fails now and then, in runs of one to three samples.
+    Such blips must not add up to rests of rest_time, or every later advance would be a
+    restart with its full allowance and SETTLING, and a bunching there went unflagged (an
+    independent review of session 12's first version: 30-52 restarts in 30 s and a 2 N
+    bunching missed at 0.35 mm/s). Oracle: no restart after the cut's first second, and the
+    bunching is flagged within its 2 s."""
+    rng = np.random.default_rng(0)
+    t = np.arange(0.0, 30.0, DT) + DT
+    f_n = 3.0 + 0.05 * np.sin(2 * np.pi * t / 5.0)
+    s = speed * t + rng.normal(0.0, noise, t.size)
+    v = np.r_[speed, np.diff(s) / DT]
+    bunch = (t > 20.0) & (t < 22.0)
+    f_t = MU * f_n + FC + rng.normal(0.0, 0.05, t.size) + np.where(bunch, 2.0, 0.0)
+    mon = robust()
+    restarts, cond = [], []
+    for i in range(t.size):
+        out = mon.step(float(t[i]), float(f_t[i]), float(f_n[i]), float(v[i]), True,
+                       float(s[i]))
+        restarts.append(mon._t_restart)
+        cond.append(int(out.condition))
+    assert len(set(restarts[100:])) == 1 and restarts[100] < 1.0
+    assert (np.array(cond)[bunch] == Condition.BUNCHING).any()
+
+
 def test_the_first_motion_of_a_cut_is_a_restart_from_rest() -> None:
     """The blade starts at rest: its first advance is a restart, so while the breakaway
     settles nothing is learned (reason SETTLING) and a static-friction peak at the very
