@@ -30,8 +30,9 @@ equations). Per sample, in this order:
    lowers F_t and is never flagged.
 6. Moving: BUNCHING if r > sigma_k sigma + A; TEARING (F_n < 0) or SLIDING (F_n > 0) if
    r < -max(sigma_k sigma + A, loss_fraction F̂_c) (a loss of cutting force loses a good part
-   of F_c), or if F_t is below what any tape takes to cut, fc_min + mu_min |F_n|, by more
-   than sigma_k times the sensor noise (judged however uncertain the estimate still is);
+   of F_c), or if r < 0 and F_t is below what any tape takes to cut, fc_min + mu_min |F_n|,
+   by more than sigma_k times the sensor noise (however uncertain the estimate still is);
+   F_n exactly 0 reads SLIDING;
    A = breakaway_allowance exp(-min((t - t_restart)/tau,
    (s - s_restart)/breakaway_length)) is the expected breakaway after a restart from rest,
    decaying with time or travel, whichever is slower (the rest and the restart timed from
@@ -377,11 +378,13 @@ class RobustTaskMonitor(TaskMonitor):
                   allowance: float) -> Condition:
         """Table I on the normalized bound, plus the pile-up test against the reference.
 
-        A loss of cutting force (TEARING, SLIDING) must also be a loss: F_t below the
-        prediction by at least loss_fraction of F̂_c (the domain's tears and slips leave at
-        most 30 % of F_c; a material that cuts a little easier than predicted is not a
-        loss), or F_t below what any tape takes to cut (`_below_any_tape`), however
-        uncertain the estimate still is."""
+        A loss of cutting force (TEARING, SLIDING) is judged only for a reading below its
+        prediction, and must also be a loss: F_t below the prediction by at least
+        loss_fraction of F̂_c (the domain's tears and slips leave at most 30 % of F_c; a
+        material that cuts a little easier than predicted is not a loss), or F_t below what
+        any tape takes to cut (`_below_any_tape`), however uncertain the estimate still is.
+        (A prediction itself below that floor, a μ̂ under mu_min at a high |F_n|, leaves the
+        floor unused for readings above it.)"""
         p = self._rp
         bound = p.sigma_k * sigma + allowance
         self._bound = bound
@@ -391,10 +394,9 @@ class RobustTaskMonitor(TaskMonitor):
             return _NORMAL
         loss = p.loss_fraction * self._c
         if r < -(bound if bound > loss else loss) or self._below_any_tape(f_t, f_n):
-            if f_n > 0.0:
-                return _SLIDING
-            if f_n < 0.0:
-                return _TEARING
+            # Table I by the sign of F_n; exactly 0 N (a clamped or dead-banded sensor) is
+            # named SLIDING rather than left unjudged and learned from.
+            return _TEARING if f_n < 0.0 else _SLIDING
         return _NORMAL
 
     def _below_any_tape(self, f_t: float, f_n: float) -> bool:

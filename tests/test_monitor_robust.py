@@ -227,8 +227,8 @@ def test_a_force_below_any_tape_is_a_loss_even_for_an_estimate_still_at_its_prio
     """A slip right after the run-in, before anything is learned: the prior is wide, so the
     normalized bound cannot flag it, and without the floor the estimate learns the slip as
     the material. F_t = 0.4 N at |F_n| = 3 N is below fc_min + mu_min |F_n| = 1.3 N:
-    SLIDING, and nothing learned. Oracle: with the floor at zero (fc_min = mu_min = 0) the
-    same slip is not flagged."""
+    SLIDING, and nothing learned. Oracle: with the floor test alone removed the same slip
+    is not flagged."""
     tr = trace(12.0, noise=sigma, seed=5)
     t = tr["t"]
     slip = (t >= 0.21) & (t < 3.0)  # the run-in (1 mm at 5 mm/s) ends at 0.2 s
@@ -241,7 +241,11 @@ def test_a_force_below_any_tape_is_a_loss_even_for_an_estimate_still_at_its_prio
     assert (cond[slip] == Condition.SLIDING).any()
     assert not (cond == Condition.BUNCHING).any()
     assert outs[end].f_t_hat == pytest.approx(f_hat_prior, abs=0.1)  # nothing learned
-    off = run(robust(fc_min=0.0, mu_min=0.0), tr)
+    class NoFloor(RobustTaskMonitor):  # the floor test alone removed
+        def _below_any_tape(self, f_t: float, f_n: float) -> bool:
+            return False
+
+    off = run(NoFloor(MonitorParams(estimator="robust")), tr)
     assert not (conditions(off)[slip] == Condition.SLIDING).any()
 
 
@@ -568,20 +572,20 @@ def test_an_update_that_would_make_either_estimate_negative_is_rejected_whole() 
 
 @pytest.mark.parametrize(("fn", "kind"), [(0.7, Condition.SLIDING),
                                           (-0.7, Condition.TEARING),
-                                          (0.0, Condition.NORMAL)])
+                                          (0.0, Condition.SLIDING)])
 def test_table_one_sign_rule_holds_at_light_contact_and_at_exactly_zero(
         fn: float, kind: Condition) -> None:
     """A loss of the cutting force under a light touch (|F_n| 0.7 N, contact flag given):
     SLIDING for F_n > 0, TEARING for F_n < 0 (Table I's sign rule, with no margin on F_n),
-    and at F_n exactly 0 neither."""
+    and at F_n exactly 0 (a clamped sensor) SLIDING: until session 12 it was neither, and
+    the loss was learned as the material."""
     tr = trace(20.0, fn=fn, noise=0.0)
     tr["f_n"] = np.full_like(tr["t"], fn)
     lost = tr["t"] >= 12.0
     tr["f_t"] = np.where(lost, 0.2 * FC, MU * abs(fn) + FC)
     cond = conditions(run(robust(), tr))
     assert not cond[~lost].any()
-    assert set(cond[lost]) == ({Condition.NORMAL} if kind == Condition.NORMAL
-                               else {Condition.NORMAL, kind})
+    assert set(cond[lost]) == {Condition.NORMAL, kind}
 
 
 def test_with_a_varying_normal_force_mu_and_fc_are_both_learned() -> None:

@@ -564,3 +564,21 @@ def test_the_floor_below_any_tape_is_fc_min_plus_mu_min_fn_less_sigma_k_noise(
     assert mon._below_any_tape(edge - 1e-6, f_n)
     assert not mon._below_any_tape(edge + 1e-6, f_n)
     assert not mon._below_any_tape(p.fc_min + p.mu_min * abs(f_n) + 1.0, f_n)
+
+
+def test_a_loss_at_exactly_zero_normal_force_is_sliding_and_not_learned() -> None:
+    """F_n exactly 0 N in contact (a clamped or dead-banded sensor) with F_t far below any
+    tape: Table I's sign test names neither kind, and the reading used to be NORMAL and
+    learned (one sample moved the estimate from (0.51, 3.95) to (1.37, 1.38); found by an
+    independent review). It reads SLIDING, and the estimate does not move."""
+    mon = robust(run_in=0.0, breakaway_allowance=0.0)
+    for k in range(200):  # learn a material at 3 N, 5 mm/s
+        mon.step(0.01 * (k + 1), 0.5 * 3.0 + 4.0, 3.0, 0.005, True, 0.00005 * (k + 1))
+    before = mon.estimate
+    out = mon.step(2.01, 0.05, 0.0, 0.005, True, 0.01005)
+    assert out.condition == Condition.NORMAL  # pending, one sample
+    assert out.reason == Reason.ANOMALY and not out.updated
+    assert mon.estimate == before
+    for k in range(1, 20):
+        out = mon.step(2.01 + 0.01 * k, 0.05, 0.0, 0.005, True, 0.01005 + 0.00005 * k)
+    assert out.condition == Condition.SLIDING
