@@ -271,15 +271,4 @@ def _kalman(m, c, p11, p12, p22, h1, e, q1, q2, r, p_max):
     s = h1 * ph1 + ph2 + r
     k1 = ph1 / s
     k2 = ph2 / s
-    a11 = 1.0 - k1 * h1
-    a12 = -k1
-    a21 = -k2 * h1
-    a22 = 1.0 - k2
-    b11 = a11 * p11 + a12 * p12
-    b12 = a11 * p12 + a12 * p22
-    b21 = a21 * p11 + a22 * p12
-    b22 = a21 * p12 + a22 * p22
-    return (m + k1 * e, c + k2 * e,
-            b11 * a11 + b12 * a12 + r * k1 * k1,
-            b11 * a21 + b12 * a22 + r * k1 * k2,
-            b21 * a21 + b22 * a22 + r * k2 * k2)
+    return (m + k1 * e, c + k2 * e, p11 - k1 * ph1, p12 - k1 * ph2, p22 - k2 * ph2)

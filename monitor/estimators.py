@@ -16,13 +16,14 @@ Two update laws, selected by ``MonitorParams.estimator``:
   y = 0.5 |F_n| + 4, F_n = 3 + sin(2 pi 0.1 t) at 100 Hz passes 10^3 after ~310 s of
   updates while P stays bounded; equal factors converge).
 - ``kalman``: a Kalman filter with a random-walk parameter model, which cannot diverge:
-  P- = P + Q, K = P- h / (h^T P- h + R), x += K (y - h^T x), Joseph-form
-  P = (I - K h^T) P- (I - K h^T)^T + R K K^T. Q is diagonal (per-parameter rates, the role
-  the forgetting factors play in the paper), derived from them by default (see
-  ``MonitorParams.kalman_q``). Bounded covariance: the random walk stops inflating a
-  diagonal entry at ``p_max`` (adding a non-negative diagonal keeps P- positive definite),
-  and the measurement update only shrinks P in the Loewner order, so every diagonal entry
-  stays <= max(p_max, p0) (up to rounding) and |p12| <= sqrt(p11 p22), whatever the input.
+  P- = P + Q, K = P- h / (h^T P- h + R), x += K (y - h^T x),
+  P = P- - K (h^T P- h + R) K^T = P- - (P- h)(P- h)^T / (h^T P- h + R).
+  Q is diagonal (per-parameter rates, the role the forgetting factors play in the paper),
+  derived from them by default (see ``MonitorParams.kalman_q``). Bounded covariance: the
+  random walk stops inflating a diagonal entry at ``p_max`` (adding a non-negative
+  diagonal keeps P- positive definite), and the measurement update only shrinks P in the
+  Loewner order, so every diagonal entry stays <= max(p_max, p0) (up to rounding) and
+  |p12| <= sqrt(p11 p22), whatever the input.
 
 Both functions return the proposed new state; the Task Monitor decides whether to accept it
 (it rejects negative or non-finite estimates, keeping the old estimate AND covariance).
@@ -63,7 +64,7 @@ def paper_update(m: float, c: float, p11: float, p12: float, p22: float, h1: flo
 
 def kalman_update(m: float, c: float, p11: float, p12: float, p22: float, h1: float, e: float,
                   q1: float, q2: float, r: float, p_max: float) -> State:
-    """One predict + update of the random-walk Kalman filter (Joseph form).
+    """One predict + update of the random-walk Kalman filter.
 
     Args:
         m, c, p11, p12, p22, h1, e: as :func:`paper_update`.
@@ -86,20 +87,15 @@ def kalman_update(m: float, c: float, p11: float, p12: float, p22: float, h1: fl
     s = h1 * ph1 + ph2 + r
     k1 = ph1 / s
     k2 = ph2 / s
-    # Joseph form: A P- A^T + r K K^T with A = I - K h^T; symmetric and positive definite
-    # by construction even when rounding makes the simple (I - K h^T) P- lose symmetry.
-    a11 = 1.0 - k1 * h1
-    a12 = -k1
-    a21 = -k2 * h1
-    a22 = 1.0 - k2
-    b11 = a11 * p11 + a12 * p12
-    b12 = a11 * p12 + a12 * p22
-    b21 = a21 * p11 + a22 * p12
-    b22 = a21 * p12 + a22 * p22
-    return (m + k1 * e, c + k2 * e,
-            b11 * a11 + b12 * a12 + r * k1 * k1,
-            b11 * a21 + b12 * a22 + r * k1 * k2,
-            b21 * a21 + b22 * a22 + r * k2 * k2)
+    # P- - (P- h)(P- h)^T / s, three entries: symmetric by construction (the reason the
+    # Joseph form is used for full matrices). Positive definite within rounding too: by
+    # Cauchy-Schwarz each diagonal entry keeps at least r/s of its value and the
+    # determinant becomes det(P-) r/s, and s/r <= 1 + 2 p_max (h1^2 + 1) / r is bounded
+    # (2e6 with the robust defaults at |F_n| = 30 N, where r >= model_sigma^2 = 0.09 N^2),
+    # so the subtraction loses at most about six of the sixteen digits. The Joseph form took
+    # twice the arithmetic: 0.8 us of the robust detector's 5.8 us per sample (it runs two
+    # of these filters), with the same flags on the 600 traces of docs/independent.
+    return (m + k1 * e, c + k2 * e, p11 - k1 * ph1, p12 - k1 * ph2, p22 - k2 * ph2)
 
 
 class _Estimator:

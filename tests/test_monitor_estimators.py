@@ -178,6 +178,40 @@ def test_kalman_covariance_capped_without_excitation():
     assert np.all(np.linalg.eigvalsh(est.P) > 0.0)
 
 
+def test_kalman_update_equals_the_textbook_filter_and_batch_least_squares():
+    # Two oracles for the three-entry covariance update P- - (P- h)(P- h)^T / s: with Q = 0
+    # the filter is batch least squares with the prior as information; with Q > 0 it is
+    # the matrix Joseph-form filter written with numpy. A wrong entry (k2 for k1, a lost
+    # r, the cap misapplied) moves the estimate or P by far more than the tolerance.
+    rng = np.random.default_rng(11)
+    n, r, x0, p0 = 400, 0.04, np.array([0.56, 4.0]), 2.0
+    f_n = 3.0 + np.sin(np.linspace(0.0, 12.0, n)) + rng.normal(0.0, 0.1, n)
+    y = 0.4 * f_n + 5.0 + rng.normal(0.0, 0.2, n)
+    H = np.column_stack([np.abs(f_n), np.ones(n)])
+    state = (*x0, p0, 0.0, p0)
+    for h1, yi in zip(H[:, 0], y, strict=True):
+        state = kalman_update(*state, h1, yi - (state[0] * h1 + state[1]), 0.0, 0.0, r, 1e9)
+    info = np.eye(2) / p0 + H.T @ H / r
+    x_ls = np.linalg.solve(info, x0 / p0 + H.T @ y / r)
+    np.testing.assert_allclose(state[:2], x_ls, rtol=1e-9)
+    np.testing.assert_allclose([state[2], state[3], state[4]],
+                               np.linalg.inv(info)[[0, 0, 1], [0, 1, 1]], rtol=1e-9)
+
+    q = np.array([1e-4, 1e-3])
+    state, x, P = (*x0, p0, 0.0, p0), x0.copy(), p0 * np.eye(2)
+    for h1, yi in zip(H[:, 0], y, strict=True):
+        state = kalman_update(*state, h1, yi - (state[0] * h1 + state[1]), *q, r, 1e9)
+        h = np.array([h1, 1.0])
+        P = P + np.diag(q)
+        k = P @ h / (h @ P @ h + r)
+        x = x + k * (yi - h @ x)
+        a = np.eye(2) - np.outer(k, h)
+        P = a @ P @ a.T + r * np.outer(k, k)
+    np.testing.assert_allclose(state[:2], x, rtol=1e-9)
+    np.testing.assert_allclose([state[2], state[3], state[4]], P[[0, 0, 1], [0, 1, 1]],
+                               rtol=1e-7)
+
+
 bounded = st.floats(min_value=-100.0, max_value=100.0, allow_nan=False)
 
 
