@@ -134,6 +134,7 @@ class RobustTaskMonitor(TaskMonitor):
         "_front", "_pending", "_count", "_s_last", "_rejoin", "_flagged", "_bound",
         "_run_in_end", "_t_bunching", "_first_contact", "_model_var", "_track_t", "_track_s",
         "_track_head", "_s_restart", "_ft_ring", "_ft_head", "_advance_run", "_s_rest",
+        "_creep",
     )
 
     def reinitialize(self) -> None:
@@ -170,6 +171,7 @@ class RobustTaskMonitor(TaskMonitor):
         super()._apply_params(p)
         self._rp = p
         self._model_var = p.model_sigma ** 2  # N^2, the model's own error as a variance
+        self._creep = p.slow_motion_threshold * p.rest_time  # m, see _creeping
 
     @property
     def reference(self) -> tuple[float, float]:
@@ -256,20 +258,18 @@ class RobustTaskMonitor(TaskMonitor):
         # are no rest that earns a new breakaway. A rest ends only after _MOTION_SPAN samples
         # advancing (a jittered position sample inside a stop is no motion, independent
         # set 4); the restart is the first of them.
-        # A rest may not creep: net travel from where it began beyond what the threshold
-        # speed covers in rest_time times it again from here (a slow cut whose position
-        # scatters fails the 40 ms test now and then, and is no rest).
-        creeping = s - self._s_rest > p.slow_motion_threshold * p.rest_time
+        # A rest may not creep (_creeping): a slow cut whose position scatters fails the
+        # 40 ms test now and then, and is no rest.
         if self._advancing(t, s, speed):
             if self._advance_run == 0 and t - self._rest_since >= p.rest_time:
                 self._t_restart = t
                 self._s_restart = s
             self._advance_run += 1
-            if self._advance_run >= _MOTION_SPAN or creeping:
+            if self._advance_run >= _MOTION_SPAN or self._creeping(s):
                 self._rest_since = _INF
         else:
             self._advance_run = 0
-            if self._rest_since == _INF or creeping:
+            if self._rest_since == _INF or self._creeping(s):
                 self._rest_since = t
                 self._s_rest = s
         if in_contact is None:
@@ -373,6 +373,11 @@ class RobustTaskMonitor(TaskMonitor):
         if math.isnan(t0):
             return speed >= self._rp.slow_motion_threshold
         return s - s0 >= self._rp.slow_motion_threshold * (t - t0)
+
+    def _creeping(self, s: float) -> bool:
+        """Whether the blade at s (m) is beyond where the current rest began by more than
+        the threshold speed covers in rest_time: such a rest is timed again from here."""
+        return s - self._s_rest > self._creep
 
     def _classify(self, f_t: float, f_n: float, r: float, sigma: float,
                   allowance: float) -> Condition:
