@@ -74,12 +74,14 @@ def kalman_update(m: float, c: float, p11: float, p12: float, p22: float, h1: fl
     """
     # Predict: add Q, but never push a diagonal entry past p_max (keeps P bounded when h
     # is not exciting; a non-negative diagonal addition keeps P- positive definite).
-    if p11 + q1 <= p_max:
-        p11 += q1
+    grown = p11 + q1
+    if grown <= p_max:
+        p11 = grown
     elif p11 < p_max:
         p11 = p_max
-    if p22 + q2 <= p_max:
-        p22 += q2
+    grown = p22 + q2
+    if grown <= p_max:
+        p22 = grown
     elif p22 < p_max:
         p22 = p_max
     ph1 = p11 * h1 + p12

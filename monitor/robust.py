@@ -198,7 +198,11 @@ class RobustTaskMonitor(TaskMonitor):
 
     def prediction_sigma(self, f_n: float) -> float:
         """Standard deviation of the prediction F̂_t at normal force f_n (N)."""
-        hph = _hph(abs(f_n), self._p11, self._p12, self._p22)
+        return self._sigma(abs(f_n))
+
+    def _sigma(self, fa: float) -> float:
+        """prediction_sigma at |F_n| = fa (N)."""
+        hph = _hph(fa, self._p11, self._p12, self._p22)
         return math.sqrt(hph + self._noise_var + self._model_var)
 
     def copy(self) -> RobustTaskMonitor:
@@ -299,7 +303,7 @@ class RobustTaskMonitor(TaskMonitor):
         if self._first_contact < p.persistence:
             self._first_contact += 1
         at_front = self._at_front(s, moving)
-        sigma = self.prediction_sigma(f_n)
+        sigma = self._sigma(fa)
         if not at_front or self._front < self._run_in_end:
             # Re-travelling the cut slot meets friction only, F_t below the prediction; the
             # blade engaging the tape at the first contact chatters in place, F_t swinging
@@ -338,7 +342,7 @@ class RobustTaskMonitor(TaskMonitor):
                 # allowance alone let 14 of 48 and 22 of 73 such stalls go unflagged).
                 found = _BUNCHING
             return self._judge(found, f_hat, r, slope, _NOT_MOVING, excused)
-        found = self._classify(f_t, f_n, r, sigma, allowance)
+        found = self._classify(f_t, f_n, fa, r, sigma, allowance)
         if self._flagged and found is not self._flagged:
             # A flagged anomaly ended (or turned into another kind): the tracker may have
             # absorbed part of its onset before the flag, so judge again from the reference.
@@ -346,8 +350,8 @@ class RobustTaskMonitor(TaskMonitor):
             m, c = self._m, self._c
             f_hat = m * fa + c
             r = f_t - f_hat
-            sigma = self.prediction_sigma(f_n)
-            found = self._classify(f_t, f_n, r, sigma, allowance)
+            sigma = self._sigma(fa)
+            found = self._classify(f_t, f_n, fa, r, sigma, allowance)
         if found is not _NORMAL or self._pending is not _NORMAL:
             # A normal sample while a condition is pending is judged, not learned from.
             return self._judge(found, f_hat, r, slope, _ANOMALY,
@@ -379,9 +383,10 @@ class RobustTaskMonitor(TaskMonitor):
         the threshold speed covers in rest_time: such a rest is timed again from here."""
         return s - self._s_rest > self._creep
 
-    def _classify(self, f_t: float, f_n: float, r: float, sigma: float,
+    def _classify(self, f_t: float, f_n: float, fa: float, r: float, sigma: float,
                   allowance: float) -> Condition:
-        """Table I on the normalized bound, plus the pile-up test against the reference.
+        """Table I on the normalized bound, plus the pile-up test against the reference
+        (fa = |f_n|, N).
 
         A loss of cutting force (TEARING, SLIDING) is judged only for a reading below its
         prediction, and must also be a loss: F_t below the prediction by at least
@@ -393,25 +398,25 @@ class RobustTaskMonitor(TaskMonitor):
         p = self._rp
         bound = p.sigma_k * sigma + allowance
         self._bound = bound
-        if r > bound or self._above_reference(f_t, f_n, allowance):
+        if r > bound or self._above_reference(f_t, fa, allowance):
             return _BUNCHING
         if r >= 0.0:  # F_t at or above its prediction: no loss
             return _NORMAL
         loss = p.loss_fraction * self._c
-        if r < -(bound if bound > loss else loss) or self._below_any_tape(f_t, f_n):
+        if r < -(bound if bound > loss else loss) or self._below_any_tape(f_t, fa):
             # Table I by the sign of F_n; exactly 0 N (a clamped or dead-banded sensor) is
             # named SLIDING rather than left unjudged and learned from.
             return _TEARING if f_n < 0.0 else _SLIDING
         return _NORMAL
 
-    def _below_any_tape(self, f_t: float, f_n: float) -> bool:
-        """Whether F_t (N) is below fc_min + mu_min |F_n|, the least force any tape of the
-        domain takes to cut at this normal force, by more than sigma_k times the sensor
+    def _below_any_tape(self, f_t: float, fa: float) -> bool:
+        """Whether F_t (N) is below fc_min + mu_min fa (fa = |F_n|, N), the least force any
+        tape of the domain takes to cut at this normal force, by more than sigma_k times the sensor
         noise. An estimate learned over the first second of a cut has a prior-wide sigma,
         and a tear or slip there went unflagged and was learned as the material
         (independent sets 4 and 5), which then read BUNCHING for the rest of the cut."""
         p = self._rp
-        deficit = p.fc_min + p.mu_min * abs(f_n) - f_t
+        deficit = p.fc_min + p.mu_min * fa - f_t
         # Squared, to spare a sqrt per sample: deficit > sigma_k * sqrt(noise_var).
         return deficit > 0.0 and deficit * deficit > p.sigma_k * p.sigma_k * self._noise_var
 
@@ -539,12 +544,12 @@ class RobustTaskMonitor(TaskMonitor):
         drop = max(_LIFT_MIN_DROP, _LIFT_K * math.sqrt(2.0 * var / k))
         return all(means[j] < means[j + 1] - drop for j in range(nb - 1))
 
-    def _above_reference(self, f_t: float, f_n: float, allowance: float) -> bool:
-        """Whether F_t has risen above the slow reference's prediction by more than the
-        seam's drift allows: a gradual pile-up that the tracker may have absorbed."""
+    def _above_reference(self, f_t: float, fa: float, allowance: float) -> bool:
+        """Whether F_t has risen above the slow reference's prediction (at |F_n| = fa) by
+        more than the seam's drift allows: a gradual pile-up that the tracker may have
+        absorbed (forces in N)."""
         p = self._rp
         rm, rc, r11, r12, r22 = self._ref
-        fa = abs(f_n)
         rise = f_t - (rm * fa + rc)
         # drift_margin stands for the model's error here (the seam's drift is what it bounds)
         margin = p.drift_margin + allowance

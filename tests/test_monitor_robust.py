@@ -242,7 +242,7 @@ def test_a_force_below_any_tape_is_a_loss_even_for_an_estimate_still_at_its_prio
     assert not (cond == Condition.BUNCHING).any()
     assert outs[end].f_t_hat == pytest.approx(f_hat_prior, abs=0.1)  # nothing learned
     class NoFloor(RobustTaskMonitor):  # the floor test alone removed
-        def _below_any_tape(self, f_t: float, f_n: float) -> bool:
+        def _below_any_tape(self, f_t: float, fa: float) -> bool:
             return False
 
     off = run(NoFloor(MonitorParams(estimator="robust")), tr)

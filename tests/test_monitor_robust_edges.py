@@ -557,13 +557,14 @@ def test_the_floor_below_any_tape_is_fc_min_plus_mu_min_fn_less_sigma_k_noise(
         f_n: float) -> None:
     """The boundary of `_below_any_tape`, by hand: F_t below fc_min + mu_min |F_n| by more
     than sigma_k times the noise estimate (noise0 before any learning) is below any tape;
-    by less, or above, is not. |F_n| either sign (tension too)."""
+    by less, or above, is not. |F_n| of either sign (tension too)."""
     p = MonitorParams()
     mon = robust()
     edge = p.fc_min + p.mu_min * abs(f_n) - p.sigma_k * p.noise0
-    assert mon._below_any_tape(edge - 1e-6, f_n)
-    assert not mon._below_any_tape(edge + 1e-6, f_n)
-    assert not mon._below_any_tape(p.fc_min + p.mu_min * abs(f_n) + 1.0, f_n)
+    fa = abs(f_n)
+    assert mon._below_any_tape(edge - 1e-6, fa)
+    assert not mon._below_any_tape(edge + 1e-6, fa)
+    assert not mon._below_any_tape(p.fc_min + p.mu_min * fa + 1.0, fa)
 
 
 def test_a_loss_at_exactly_zero_normal_force_is_sliding_and_not_learned() -> None:
