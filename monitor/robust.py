@@ -22,7 +22,9 @@ equations). Per sample, in this order:
    position along the seam reached in contact; the position is an input like the contact
    flag (without it, the speed integrated over time stands in). The run-in, the first
    ``run_in`` of the front after the first contact, is treated the same way
-   (``run_in``): the blade engaging the tape chatters in place before it cuts.
+   (``run_in``): the blade engaging the tape chatters in place before it cuts. A blade
+   standing still there (or behind the front) whose F_t climbs steadily above sigma_k sigma
+   is BUNCHING as at rest (step 5): a blade blocked from the start.
 5. At rest (speed < slow_motion_threshold): only a residual above sigma_k sigma plus the
    static-friction allowance counts (a blade stalled against an obstruction, with the
    controller pushing), or one above sigma_k sigma while F_t climbs steadily for 0.4 s (a
@@ -317,7 +319,13 @@ class RobustTaskMonitor(TaskMonitor):
             bound = p.sigma_k * sigma + p.breakaway_allowance
             self._bound = bound
             found = _BUNCHING if r > bound else _NORMAL
-            return self._judge(found, f_hat, r, slope, reason, r > p.sigma_k * sigma)
+            excused = r > p.sigma_k * sigma
+            if excused and found is _NORMAL and not moving and self._rising():
+                # A blade blocked within its first millimetre, F_t climbing to 9-19 N under
+                # the prior-wide bound: 9 of independent set 5's 14 missed obstructions
+                # (development seeds) until the rest's climbing-stall test applied here.
+                found = _BUNCHING
+            return self._judge(found, f_hat, r, slope, reason, excused)
 
         # The breakaway decays with time and with travel, whichever is slower: a slow cut
         # (1 mm/s) meets its static-friction peak 0.3-0.5 s after it starts, once the

@@ -983,6 +983,43 @@ def _stall(climb: float, duration: float, seed: int = 0) -> dict[str, np.ndarray
     return tr
 
 
+def _blocked_from_the_start(climb: float, duration: float) -> dict[str, np.ndarray]:
+    """A blade in contact from the first sample that never moves (still in the run-in):
+    F_t at the material's 5.5 N for 0.5 s, then up by `climb` N over `duration` s, held."""
+    tr = trace(4.0, speed=0.0, fn=3.0, noise=0.05)
+    rise = climb * np.clip((tr["t"] - 0.5) / duration, 0.0, 1.0)
+    tr["f_t"] = tr["f_t"] + rise
+    return tr
+
+
+def test_a_blade_blocked_in_the_run_in_whose_force_keeps_climbing_is_bunching() -> None:
+    """Independent set 5 (development seeds): 9 of 14 missed obstructions blocked the blade
+    within its first millimetre, where only a residual above the prior-wide bound counted
+    (sigma_k sigma + the allowance, 16.5 N here), and F_t climbed to 9-19 N. The climbing
+    stall test of the rest branch now applies in the run-in too: a climb to 15.5 N over 2 s
+    is BUNCHING while F_t is still under that bound; the same excess reached in 0.15 s and
+    held (static friction holding a force) is not, nor is a held force under it."""
+    mon = robust()
+    climbing = run(mon, _blocked_from_the_start(10.0, 2.0))
+    assert all(o.reason in (Reason.RUN_IN, Reason.ANOMALY) for o in climbing)
+    cond = conditions(climbing)
+    assert (cond == Condition.BUNCHING).any()
+    k = int(np.argmax(cond == Condition.BUNCHING))
+    # Flagged under the run-in's bound: only the climb test can have done it.
+    assert climbing[k].residual < mon.bound
+    assert not conditions(run(robust(), _blocked_from_the_start(10.0, 0.15))).any()
+    assert not conditions(run(robust(), _blocked_from_the_start(4.0, 2.0))).any()
+    # A blade that moves (0.4 mm/s, still inside its 1 mm run-in after 2.5 s) is no stall:
+    # a slow cut builds force as it takes up the tape's give, and is judged by the bound.
+    slow = _blocked_from_the_start(10.0, 2.0)
+    slow["speed"][:] = 0.0004
+    slow["s"] = np.cumsum(slow["speed"]) * DT
+    slow["t"], slow["f_t"] = slow["t"][:250], slow["f_t"][:250]
+    for key in ("f_n", "speed", "s", "nt", "nn"):
+        slow[key] = slow[key][:250]
+    assert all(o.reason is not Reason.ANOMALY for o in run(robust(), slow))
+
+
 def test_a_stall_whose_force_keeps_climbing_is_bunching_within_the_rest_allowance() -> None:
     """At rest, an excess above sigma_k sigma that climbs steadily (here to 2.7 N over 2 s,
     under the rest bound of sigma_k sigma plus the 3 N allowance, about 4.2 N) is an
