@@ -40,7 +40,7 @@ _REASON_COLORS = {
     Reason.LOW_OBSERVABILITY: "tab:olive", Reason.ANOMALY: "tab:red",
     Reason.NEGATIVE_ESTIMATE: "tab:pink", Reason.FAULT: "black",
     Reason.BEHIND_FRONT: "tab:cyan", Reason.SETTLING: "tab:purple", Reason.RUN_IN: "tab:brown",
-    Reason.LIFTING: "tab:orange",
+    Reason.LIFTING: "tab:orange", Reason.RELEARNED: "gold",
 }
 MIN_BAR_PX = 5.0  # narrowest drawn detection bar (display pixels); a test asserts >= 3
 BAND_K = 2.0  # the uncertainty band is F̂_t ± BAND_K·σ_r

@@ -49,6 +49,7 @@ class Reason(IntEnum):
     SENSOR_NONFINITE = 12  # a NaN or infinite force reading
     RUN_IN = 13  # robust detector: the blade engaging the tape after the first contact
     LIFTING = 14  # robust detector: |F_n| falling steadily, the blade being lifted out
+    RELEARNED = 15  # robust detector: both filters restarted from the prior (a lock-in)
 
     @property
     def label(self) -> str:

@@ -109,6 +109,12 @@ class MonitorParams:
         noise_tau: time constant of the online noise estimate (s).
         mu_reversion_length: while |F_n| hardly varies, mu returns to mu0 over about this
             length of fresh tape cut, F_c taking the difference (m).
+        relearn_length, relearn_ratio: fresh tape refused as anomalous since the first
+            contact beyond both relearn_length (m) and relearn_ratio times the tape the
+            estimate has learned from means the estimate, not the tape, is wrong: learned
+            on too little (an anomaly in the first seconds), it reads every later sample as
+            one. Both filters then restart from the prior (reason ``relearned``) and both
+            counts from 0.
 
     Sensor health on board (monitor/health.py; not applied to a replayed CSV, which has no
     sensor time or sequence number):
@@ -170,6 +176,8 @@ class MonitorParams:
     noise0: float = param(0.1, unit="N", gt=0.0, hi=100.0)
     noise_tau: float = param(1.0, unit="s", gt=0.0, hi=3600.0)
     mu_reversion_length: float = param(0.05, unit="m", gt=0.0, hi=100.0)
+    relearn_length: float = param(0.02, unit="m", gt=0.0, hi=100.0)
+    relearn_ratio: float = param(4.0, unit="-", lo=0.0, hi=1e6)
     sensor_period: float = param(0.01, unit="s", lo=1e-4, hi=10.0)
     # >= 1: a sample is not stale before it is due.
     stale_periods: float = param(1.5, unit="-", lo=1.0, hi=1000.0)

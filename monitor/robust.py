@@ -66,6 +66,10 @@ equations). Per sample, in this order:
 When a flagged anomaly ends (or turns into another kind), the tracker is re-anchored on the
 reference, which has not followed the anomaly; without that, a tracker that absorbed part
 of a pile-up before the flag reads every normal sample after it as TEARING or SLIDING.
+When the fresh tape refused as anomalous since the first contact exceeds both
+relearn_length and relearn_ratio times the tape the estimate was learned on, the estimate
+is what is wrong (learned on an anomaly in the first seconds, reference and all): both
+filters restart from the prior (``relearned``).
 :meth:`reset` (the operator's resume) clears only the latch, as in the paper's monitor, so
 a replay of a log without the resume times reproduces the on-board monitor exactly.
 """
@@ -119,8 +123,9 @@ _NORMAL, _BUNCHING, _TEARING, _SLIDING = (
     Condition.NORMAL, Condition.BUNCHING, Condition.TEARING, Condition.SLIDING)
 _UPDATED, _ANOMALY, _NEGATIVE, _SETTLING = (
     Reason.UPDATED, Reason.ANOMALY, Reason.NEGATIVE_ESTIMATE, Reason.SETTLING)
-_NO_CONTACT, _NOT_MOVING, _BEHIND_FRONT, _RUN_IN, _LIFTING = (
-    Reason.NO_CONTACT, Reason.NOT_MOVING, Reason.BEHIND_FRONT, Reason.RUN_IN, Reason.LIFTING)
+_NO_CONTACT, _NOT_MOVING, _BEHIND_FRONT, _RUN_IN, _LIFTING, _RELEARNED = (
+    Reason.NO_CONTACT, Reason.NOT_MOVING, Reason.BEHIND_FRONT, Reason.RUN_IN, Reason.LIFTING,
+    Reason.RELEARNED)
 
 
 class RobustTaskMonitor(TaskMonitor):
@@ -136,7 +141,7 @@ class RobustTaskMonitor(TaskMonitor):
         "_front", "_pending", "_count", "_s_last", "_rejoin", "_flagged", "_bound",
         "_run_in_end", "_t_bunching", "_first_contact", "_model_var", "_track_t", "_track_s",
         "_track_head", "_s_restart", "_ft_ring", "_ft_head", "_advance_run", "_s_rest",
-        "_creep",
+        "_creep", "_learned", "_refused",
     )
 
     def reinitialize(self) -> None:
@@ -168,6 +173,8 @@ class RobustTaskMonitor(TaskMonitor):
         self._run_in_end = _NAN  # set at the first contact
         self._first_contact = 0  # contact samples since the first contact (capped)
         self._t_bunching = _NEG_INF  # time of the last BUNCHING reading
+        self._learned = 0.0  # m of fresh tape the estimate has learned from
+        self._refused = 0.0  # m of fresh tape refused as anomalous since then
 
     def _apply_params(self, p: MonitorParams) -> None:
         super()._apply_params(p)
@@ -362,6 +369,10 @@ class RobustTaskMonitor(TaskMonitor):
             found = self._classify(f_t, f_n, fa, r, sigma, allowance)
         if found is not _NORMAL or self._pending is not _NORMAL:
             # A normal sample while a condition is pending is judged, not learned from.
+            self._refused += ds
+            if (self._refused > p.relearn_length
+                    and self._refused > p.relearn_ratio * self._learned):
+                return self._relearn(f_hat, r, slope)
             return self._judge(found, f_hat, r, slope, _ANOMALY,
                                r > p.sigma_k * sigma)
         if allowance > 0.1 * sigma:
@@ -444,6 +455,25 @@ class RobustTaskMonitor(TaskMonitor):
         if moving and s > self._front:
             self._front = s
         return True
+
+    def _relearn(self, f_hat: float, r: float, slope: float) -> MonitorOutput:
+        """Both filters restart from the prior, nothing pending or flagged (the latch
+        stays): more fresh tape has been refused as anomalous than the estimate was learned
+        on (relearn_length, relearn_ratio), so the estimate, not the tape, is wrong.
+        Independent set 4 (development seeds), trace 153: a tear in the first second of a
+        tension cut, learned on 0.1 mm of tape as the material (F̂_t 2.4 N against 4.7),
+        read the next 40 s as BUNCHING, four false alarms; the reference, as young,
+        had learned it too, so re-anchoring could not help. A real anomaly on an estimate
+        learned on more than a quarter of its length is never relearned."""
+        p = self._rp
+        prior = (p.mu0, p.fc0, p.p0_mu, 0.0, p.p0_fc)
+        self._m, self._c, self._p11, self._p12, self._p22 = prior
+        self._ref = prior
+        self._learned = self._refused = 0.0
+        self._pending = self._flagged = _NORMAL
+        self._count = 0
+        self._e_prev = _NAN
+        return self._out(_NORMAL, f_hat, r, slope, False, _RELEARNED)
 
     def _reanchor(self) -> None:
         """The tracker takes the reference's estimate and covariance."""
@@ -615,6 +645,7 @@ class RobustTaskMonitor(TaskMonitor):
         if not _physical(new, p.fc_min):
             return self._out(_NORMAL, f_hat, r, slope, False, _NEGATIVE)
         self._m, self._c, self._p11, self._p12, self._p22 = new
+        self._learned += ds
         if _physical(ref, p.fc_min):
             self._ref = ref
         return self._out(_NORMAL, f_hat, r, slope, True, _UPDATED)

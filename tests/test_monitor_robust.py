@@ -1042,3 +1042,76 @@ def test_a_stall_whose_force_keeps_climbing_is_bunching_within_the_rest_allowanc
     creep["s"] = np.cumsum(creep["speed"]) * DT
     creep["f_t"] = creep["f_t"] + np.where(t >= 3.0, 1.5 + 0.4 * (t - 3.0), 0.0)
     assert not conditions(run(robust(), creep)).any()
+
+
+def _learned_on_a_loss(loss_s: float, duration: float) -> dict[str, np.ndarray]:
+    """A cut at 5 mm/s into a tape that takes 8 N at F_n = 3 N, whose first `loss_s` s
+    are a loss (F_t 3 N: above the floor, 1.3 N, and learnable above fc_min, so the young
+    estimate learns it as the material)."""
+    tr = trace(duration, speed=0.005, fn=3.0, noise=0.05)
+    tr["f_t"] = np.where(tr["t"] < loss_s, 3.0, tr["f_t"] + 2.5)
+    return tr
+
+
+def _relearns_by_the_rule(outs: list, s: np.ndarray) -> list[int]:
+    """The samples on which the documented rule relearns, recounted from the outputs: ds
+    summed over learned samples (`updated`) and over refused ones (an anomaly reading, or
+    the relearning sample itself) since the first contact or the last relearn; relearn
+    where refused > relearn_length and > relearn_ratio x learned."""
+    p = MonitorParams()
+    ds = np.maximum(np.diff(s, prepend=0.0), 0.0)
+    learned = refused = 0.0
+    due = []
+    for k, o in enumerate(outs):
+        if o.updated:
+            learned += ds[k]
+        elif o.reason in (Reason.ANOMALY, Reason.RELEARNED):
+            refused += ds[k]
+            if refused > p.relearn_length and refused > p.relearn_ratio * learned:
+                due.append(k)
+                learned = refused = 0.0
+    return due
+
+
+def test_an_estimate_learned_on_a_loss_relearns_once_it_has_refused_four_times_as_much():
+    """Set 4's trace 153 by hand: the estimate learns the first 1.5 s of a loss (F_t 3 N
+    against the tape's 8 N) as the material, so the tape after reads BUNCHING. Once the
+    tape refused passes relearn_length and relearn_ratio (4) times the tape learned from,
+    both filters restart from the prior and learn the tape: NORMAL to the end, on exactly
+    the sample the rule gives. Without the rule (relearn_length 100 m) it reads BUNCHING to
+    the end."""
+    tr = _learned_on_a_loss(1.5, 14.0)
+    outs = run(robust(), tr)
+    cond = conditions(outs)
+    relearned = [k for k, o in enumerate(outs) if o.reason is Reason.RELEARNED]
+    assert len(relearned) == 1
+    assert relearned == _relearns_by_the_rule(outs, tr["s"])
+    assert (cond[: relearned[0]] == Condition.BUNCHING).any()
+    assert not cond[relearned[0] + 200:].any()
+    assert outs[-1].f_t_hat == pytest.approx(MU * 3.0 + FC + 2.5, abs=0.2)
+    never = conditions(run(robust(relearn_length=100.0), tr))
+    assert (never[-100:] == Condition.BUNCHING).all()
+
+
+def test_a_real_anomaly_on_an_estimate_learned_on_more_is_not_relearned():
+    """A 4 N bunching over 40 mm after 60 mm of normal cut: refused 40 mm < 4 x 60 mm, so
+    it stays flagged to its end and is not learned. The same bunching 5 mm into a cut is
+    relearned after 20 mm of it (the rule's cost): its end then reads SLIDING until the
+    refused tape passes four times the 20 mm learned of the bunching, and the tape is
+    relearned; both on exactly the samples the rule gives."""
+    tr = trace(24.0, speed=0.005, fn=3.0, noise=0.05)
+    tr["f_t"] = tr["f_t"] + np.where((tr["t"] >= 12.0) & (tr["t"] < 20.0), 4.0, 0.0)
+    outs = run(robust(), tr)
+    during = (tr["t"] >= 12.2) & (tr["t"] < 20.0)
+    assert (conditions(outs)[during] == Condition.BUNCHING).all()
+    assert not any(o.reason is Reason.RELEARNED for o in outs)
+    early = trace(40.0, speed=0.005, fn=3.0, noise=0.05)
+    early["f_t"] = early["f_t"] + np.where((early["t"] >= 1.0) & (early["t"] < 9.0), 4.0, 0.0)
+    outs = run(robust(), early)
+    relearned = [k for k, o in enumerate(outs) if o.reason is Reason.RELEARNED]
+    assert len(relearned) == 2
+    assert relearned == _relearns_by_the_rule(outs, early["s"])
+    cond = conditions(outs)
+    assert (cond[(early["t"] > 9.5) & (early["t"] < early["t"][relearned[1]])]
+            == Condition.SLIDING).all()
+    assert not cond[relearned[1] + 200:].any()
