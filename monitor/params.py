@@ -79,6 +79,11 @@ class MonitorParams:
             cutting force F_t below fc_min + mu_min |F_n| (by more than sigma_k times the
             sensor noise) is a loss of cutting force, whatever the estimate. Below the
             domain's least mu_k (0.25, drifting by up to 0.1) with a margin, as fc_min.
+        mu_max: the most kinetic friction coefficient any tape has (-): an update of either
+            filter to a larger mu is rejected whole, as a negative one is. Above the
+            domain's largest mu_k (0.9, drifting by up to 0.1) with a margin: a pile-up
+            that pushed F_n up with F_t was absorbed into mu, the tracker's to 1.8 and the
+            reference's to 2.1 (independent set 5, trace 197), and went unflagged.
         loss_fraction: a TEARING/SLIDING reading needs F_t below the prediction by at least
             this fraction of the estimated F_c as well as by the normalized bound (-): the
             domain's tears and slips leave at most 30 % of F_c, so a real loss drops F_t by
@@ -162,6 +167,7 @@ class MonitorParams:
     breakaway_length: float = param(0.0004, unit="m", gt=0.0, hi=10.0)
     fc_min: float = param(1.0, unit="N", lo=0.0, hi=1000.0)
     mu_min: float = param(0.1, unit="-", lo=0.0, hi=10.0)
+    mu_max: float = param(1.2, unit="-", lo=0.0, hi=100.0)
     loss_fraction: float = param(0.4, unit="-", lo=0.0, hi=1.0)
     drift_mu: float = param(0.003, unit="1/m", lo=0.0, hi=1e3)
     drift_fc: float = param(0.03, unit="N^2/m", lo=0.0, hi=1e6)

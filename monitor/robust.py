@@ -642,11 +642,11 @@ class RobustTaskMonitor(TaskMonitor):
             a = min(1.0, ds / p.mu_reversion_length)
             new = _revert(new, fa, a, p.mu0)
             ref = _revert(ref, fa, a, p.mu0)
-        if not _physical(new, p.fc_min):
+        if not _physical(new, p.fc_min, p.mu_max):
             return self._out(_NORMAL, f_hat, r, slope, False, _NEGATIVE)
         self._m, self._c, self._p11, self._p12, self._p22 = new
         self._learned += ds
-        if _physical(ref, p.fc_min):
+        if _physical(ref, p.fc_min, p.mu_max):
             self._ref = ref
         return self._out(_NORMAL, f_hat, r, slope, True, _UPDATED)
 
@@ -657,10 +657,10 @@ def _hph(h: float, p11: float, p12: float, p22: float) -> float:
     return h * (p11 * h + p12) + (p12 * h + p22)
 
 
-def _physical(state: tuple[float, ...], fc_min: float = 0.0) -> bool:
-    """Whether an estimate (mu, F_c, ...) is physical: mu >= 0 and F_c >= fc_min (N; False
-    for NaN)."""
-    return state[0] >= 0.0 and state[1] >= fc_min
+def _physical(state: tuple[float, ...], fc_min: float = 0.0, mu_max: float = _INF) -> bool:
+    """Whether an estimate (mu, F_c, ...) is physical: 0 <= mu <= mu_max and F_c >= fc_min
+    (N; False for NaN)."""
+    return 0.0 <= state[0] <= mu_max and state[1] >= fc_min
 
 
 def _revert(state: tuple[float, float, float, float, float], fa: float, a: float,

@@ -365,6 +365,34 @@ def test_an_estimate_below_fc_min_is_not_physical(fc: float, ok: bool) -> None:
     assert _physical((0.3, fc, 0.1, 0.0, 0.1), 1.0) is ok
 
 
+@pytest.mark.parametrize(("mu", "ok"), [(1.2, True), (math.nextafter(1.2, 2.0), False),
+                                        (0.9, True), (math.nan, False)])
+def test_an_estimate_above_mu_max_is_not_physical(mu: float, ok: bool) -> None:
+    assert _physical((mu, 4.0, 0.1, 0.0, 0.1), 1.0, 1.2) is ok
+
+
+def test_a_pile_up_that_raises_f_n_with_f_t_is_not_absorbed_into_mu() -> None:
+    """Independent set 5, trace 197: F_n rose with F_t through a pile-up, so mu |F_n| + F_c
+    followed it with mu -> 1.8 (the reference's 2.1) and it was never flagged. Here F_n
+    climbs 3 -> 4.5 N over 8 s while F_t climbs by 0.9 N per N of it plus 2 N: the
+    estimates stay <= mu_max (1.2) and the pile-up is flagged; with mu_max 100 the
+    tracker's mu passes 1.2 (to 1.4) and nothing is flagged."""
+    t = np.arange(1, 1601) * 0.01
+    ramp = np.clip((t - 6.0) / 8.0, 0.0, 1.0)
+    f_n = 3.0 + 0.05 * np.sin(2 * np.pi * t / 3.0) + 1.5 * ramp
+    f_t = 0.4 * f_n + 4.0 + (0.9 - 0.4) * 1.5 * ramp + 2.0 * ramp
+    rng = np.random.default_rng(3)
+    f_t = f_t + rng.normal(0.0, 0.05, t.size)
+    for mu_max, flagged in ((1.2, True), (100.0, False)):
+        mon = robust(mu_max=mu_max)
+        outs = [mon.step(float(a), float(b), float(c), 0.005, True, 0.005 * float(a))
+                for a, b, c in zip(t, f_t, f_n, strict=True)]
+        mus = [o.mu_hat for o in outs]
+        assert (max(mus) <= 1.2) is flagged
+        assert (mon.reference[0] <= 1.2) is flagged
+        assert any(o.condition == Condition.BUNCHING for o in outs) is flagged
+
+
 def test_a_tear_at_the_start_of_a_cut_is_not_learned_as_the_material() -> None:
     """Independent set 4, trace 336: a tear as the run-in ends (F_t ~0.5 N, |F_n| ~0.3 N,
     in contact) sat within the young estimate's wide bound and was learned, F_c -> 0.5 N;
