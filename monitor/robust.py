@@ -642,11 +642,15 @@ class RobustTaskMonitor(TaskMonitor):
             a = min(1.0, ds / p.mu_reversion_length)
             new = _revert(new, fa, a, p.mu0)
             ref = _revert(ref, fa, a, p.mu0)
-        if not _physical(new, p.fc_min, p.mu_max):
+        # Physical estimates only, 0 <= mu <= mu_max and F_c >= fc_min (NaN fails every
+        # comparison); anything else is rejected whole, estimate and covariance. (Written
+        # out, not as a helper: two calls were 0.15 us of the step.)
+        mu_max, fc_min = p.mu_max, p.fc_min
+        if not (0.0 <= new[0] <= mu_max and new[1] >= fc_min):
             return self._out(_NORMAL, f_hat, r, slope, False, _NEGATIVE)
         self._m, self._c, self._p11, self._p12, self._p22 = new
         self._learned += ds
-        if _physical(ref, p.fc_min, p.mu_max):
+        if 0.0 <= ref[0] <= mu_max and ref[1] >= fc_min:
             self._ref = ref
         return self._out(_NORMAL, f_hat, r, slope, True, _UPDATED)
 
@@ -655,12 +659,6 @@ def _hph(h: float, p11: float, p12: float, p22: float) -> float:
     """h P h^T for the regressor [h, 1] and P = [[p11, p12], [p12, p22]]: the variance of
     a prediction mu h + F_c from the estimate's covariance (N^2 at h = |F_n| in N)."""
     return h * (p11 * h + p12) + (p12 * h + p22)
-
-
-def _physical(state: tuple[float, ...], fc_min: float = 0.0, mu_max: float = _INF) -> bool:
-    """Whether an estimate (mu, F_c, ...) is physical: 0 <= mu <= mu_max and F_c >= fc_min
-    (N; False for NaN)."""
-    return 0.0 <= state[0] <= mu_max and state[1] >= fc_min
 
 
 def _revert(state: tuple[float, float, float, float, float], fa: float, a: float,

@@ -15,7 +15,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from mlicut.monitor import Condition, MonitorParams, Reason
-from mlicut.monitor.robust import RobustTaskMonitor, _physical, make_monitor
+from mlicut.monitor.robust import RobustTaskMonitor, make_monitor
 from mlicut.monitor.task_monitor import POSITION_LIMIT
 
 
@@ -351,24 +351,40 @@ def test_a_small_cutting_force_is_physical() -> None:
     assert out.reason == Reason.UPDATED and mon.estimate == (0.56, 1.0)
 
 
-@pytest.mark.parametrize(("state", "ok"), [
-    ((0.0, 0.0), True), ((-0.0, 0.0), True), ((0.3, 0.5), True),
-    ((-1e-300, 1.0), False), ((1.0, -1e-300), False),
-    ((math.nan, 1.0), False), ((1.0, math.nan), False)])
-def test_an_estimate_is_physical_when_both_are_non_negative(state, ok: bool) -> None:
-    assert _physical((*state, 0.1, 0.0, 0.1)) is ok
+def _first_update(**kw: float) -> tuple[RobustTaskMonitor, object]:
+    """A monitor that learns its very first sample (F_t 6 N at F_n 2 N; no run-in, no
+    breakaway allowance), and that sample's output."""
+    mon = robust(run_in=0.0, breakaway_allowance=0.0, **kw)
+    return mon, mon.step(0.01, 6.0, 2.0, 0.004, True, 0.0)
 
 
-@pytest.mark.parametrize(("fc", "ok"), [(1.0, True), (math.nextafter(1.0, 0.0), False),
-                                        (5.0, True), (math.nan, False)])
-def test_an_estimate_below_fc_min_is_not_physical(fc: float, ok: bool) -> None:
-    assert _physical((0.3, fc, 0.1, 0.0, 0.1), 1.0) is ok
+def test_an_update_exactly_at_mu_max_or_fc_min_is_kept_and_one_ulp_beyond_is_rejected():
+    """The physical limits by hand, both inclusive: the first sample's update proposes
+    (mu*, F_c*) (found with limits far away); mu_max = mu* and fc_min = F_c* keep it, for
+    the tracker and the reference alike (both propose the same from the same prior), and
+    one ulp tighter rejects it whole (reason negative_estimate, the prior kept)."""
+    free, out = _first_update(mu_max=100.0, fc_min=0.0)
+    assert out.reason == Reason.UPDATED
+    mu, fc = free.estimate
+    for kw in ({"mu_max": mu, "fc_min": 0.0}, {"mu_max": 100.0, "fc_min": fc}):
+        mon, out = _first_update(**kw)
+        assert out.reason == Reason.UPDATED and mon.estimate == (mu, fc)
+        assert mon.reference == (mu, fc)
+    p = MonitorParams()
+    for kw in ({"mu_max": math.nextafter(mu, 0.0), "fc_min": 0.0},
+               {"mu_max": 100.0, "fc_min": math.nextafter(fc, 9.0)}):
+        mon, out = _first_update(**kw)
+        assert out.reason == Reason.NEGATIVE_ESTIMATE and out.updated is False
+        assert mon.estimate == (p.mu0, p.fc0) == mon.reference
 
 
-@pytest.mark.parametrize(("mu", "ok"), [(1.2, True), (math.nextafter(1.2, 2.0), False),
-                                        (0.9, True), (math.nan, False)])
-def test_an_estimate_above_mu_max_is_not_physical(mu: float, ok: bool) -> None:
-    assert _physical((mu, 4.0, 0.1, 0.0, 0.1), 1.0, 1.2) is ok
+def test_an_update_to_mu_exactly_zero_is_kept() -> None:
+    """mu >= 0 is inclusive: a prior of mu0 = 0 and a sample exactly at its prediction
+    (F_t = F_c0) propose mu = 0 exactly, which is learned."""
+    mon = robust(run_in=0.0, breakaway_allowance=0.0, mu0=0.0, fc_min=0.0)
+    out = mon.step(0.01, 4.0, 2.0, 0.004, True, 0.0)
+    assert out.residual == 0.0 and out.reason == Reason.UPDATED
+    assert mon.estimate == (0.0, 4.0) == mon.reference
 
 
 def test_a_pile_up_that_raises_f_n_with_f_t_is_not_absorbed_into_mu() -> None:
