@@ -22,8 +22,8 @@ Two update laws, selected by ``MonitorParams.estimator``:
   derived from them by default (see ``MonitorParams.kalman_q``). Bounded covariance: the
   random walk stops inflating a diagonal entry at ``p_max`` (adding a non-negative
   diagonal keeps P- positive definite), and the measurement update only shrinks P in the
-  Loewner order, so every diagonal entry stays <= max(p_max, p0) (up to rounding) and
-  |p12| <= sqrt(p11 p22), whatever the input.
+  Loewner order, so every diagonal entry stays <= max(p_max, p0) and |p12| <= sqrt(p11
+  p22) up to rounding, which is small while h^T P- h / R is (see kalman_update).
 
 Both functions return the proposed new state; the Task Monitor decides whether to accept it
 (it rejects negative or non-finite estimates, keeping the old estimate AND covariance).
@@ -90,13 +90,16 @@ def kalman_update(m: float, c: float, p11: float, p12: float, p22: float, h1: fl
     k1 = ph1 / s
     k2 = ph2 / s
     # P- - (P- h)(P- h)^T / s, three entries: symmetric by construction (the reason the
-    # Joseph form is used for full matrices). Positive definite within rounding too: by
-    # Cauchy-Schwarz each diagonal entry keeps at least r/s of its value and the
-    # determinant becomes det(P-) r/s, and s/r <= 1 + 2 p_max (h1^2 + 1) / r is bounded
-    # (2e6 with the robust defaults at |F_n| = 30 N, where r >= model_sigma^2 = 0.09 N^2),
-    # so the subtraction loses at most about six of the sixteen digits. The Joseph form took
-    # twice the arithmetic: 0.8 us of the robust detector's 5.8 us per sample (it runs two
-    # of these filters), with the same flags on the 600 traces of docs/independent.
+    # Joseph form is used for full matrices). Positive definite within rounding while s/r
+    # is moderate: by Cauchy-Schwarz each diagonal entry keeps at least r/s of its value and
+    # the determinant becomes det(P-) r/s, so the subtraction loses about log10(s/r) of the
+    # sixteen digits. With the robust detector's defaults (P <= 100, r >= model_sigma^2 =
+    # 0.09 N^2) s/r < 2e6 at |F_n| = 30 N. At settings MonitorParams allows for the kalman
+    # estimator (p0 1e6, kalman_r 1e-6, |F_n| near full scale: s/r ~ 1e17) neither form
+    # holds: an independent review measured 45 non-positive-definite samples over 20
+    # such runs with this form and 11 with the Joseph form. The Joseph form took twice
+    # the arithmetic: 0.8 us of the robust detector's 5.8 us per sample (it runs two of
+    # these filters), with the same flags on the 600 traces of docs/independent.
     return (m + k1 * e, c + k2 * e, p11 - k1 * ph1, p12 - k1 * ph2, p22 - k2 * ph2)
 
 
