@@ -1086,6 +1086,15 @@ def test_an_estimate_learned_on_a_loss_relearns_once_it_has_refused_four_times_a
     relearned = [k for k, o in enumerate(outs) if o.reason is Reason.RELEARNED]
     assert len(relearned) == 1
     assert relearned == _relearns_by_the_rule(outs, tr["s"])
+    # The relearning sample reports the old estimate's prediction and residual, learns
+    # nothing, and the next (normal) sample is learned from the prior, nothing pending.
+    k = relearned[0]
+    before, at, after = outs[k - 1], outs[k], outs[k + 1]
+    f_n = float(tr["f_n"][k] + tr["nn"][k])
+    assert at.f_t_hat == pytest.approx(before.mu_hat * abs(f_n) + before.fc_hat, rel=1e-12)
+    assert at.residual == pytest.approx(float(tr["f_t"][k] + tr["nt"][k]) - at.f_t_hat)
+    assert math.isfinite(at.slope) and at.updated is False and at.condition is Condition.NORMAL
+    assert after.updated is True and after.reason is Reason.UPDATED
     assert (cond[: relearned[0]] == Condition.BUNCHING).any()
     assert not cond[relearned[0] + 200:].any()
     assert outs[-1].f_t_hat == pytest.approx(MU * 3.0 + FC + 2.5, abs=0.2)
