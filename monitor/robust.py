@@ -430,8 +430,8 @@ class RobustTaskMonitor(TaskMonitor):
 
     def _below_any_tape(self, f_t: float, fa: float) -> bool:
         """Whether F_t (N) is below fc_min + mu_min fa (fa = |F_n|, N), the least force any
-        tape of the domain takes to cut at this normal force, by more than sigma_k times the sensor
-        noise. An estimate learned over the first second of a cut has a prior-wide sigma,
+        tape of the domain takes to cut at this normal force, by more than sigma_k times
+        the sensor noise. An estimate learned over the first second of a cut has a prior-wide sigma,
         and a tear or slip there went unflagged and was learned as the material
         (independent sets 4 and 5), which then read BUNCHING for the rest of the cut."""
         p = self._rp
@@ -458,8 +458,9 @@ class RobustTaskMonitor(TaskMonitor):
 
     def _relearn(self, f_hat: float, r: float, slope: float) -> MonitorOutput:
         """Both filters restart from the prior, nothing pending or flagged (the latch
-        stays): more fresh tape has been refused as anomalous than the estimate was learned
-        on (relearn_length, relearn_ratio), so the estimate, not the tape, is wrong.
+        stays): the fresh tape refused as anomalous has outgrown relearn_length and
+        relearn_ratio times the tape the estimate was learned on, so the estimate, not the
+        tape, is wrong.
         Independent set 4 (development seeds), trace 153: a tear in the first second of a
         tension cut, learned on 0.1 mm of tape as the material (F̂_t 2.4 N against 4.7),
         read the next 40 s as BUNCHING, four false alarms; the reference, as young,
