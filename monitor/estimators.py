@@ -103,6 +103,27 @@ def kalman_update(m: float, c: float, p11: float, p12: float, p22: float, h1: fl
     return (m + k1 * e, c + k2 * e, p11 - k1 * ph1, p12 - k1 * ph2, p22 - k2 * ph2)
 
 
+def kalman_update_holding_mu(m: float, c: float, p11: float, p12: float, p22: float,
+                             h1: float, e: float, q1: float, q2: float, r: float,
+                             p_max: float) -> State:
+    """kalman_update with mu held: a Schmidt-Kalman ("consider") update, in which F_c
+    alone learns while mu keeps its value and its uncertainty still enters the gain (same
+    arguments as kalman_update).
+
+    With mu's gain set to 0, F_c, P12 and P22 come out exactly as in the full update (the
+    cross term P12 - k2 (P h)_1 equals the full update's P12 - k1 (P h)_2, both being
+    P12 - (P h)_1 (P h)_2 / s); mu is unchanged and P11 is only predicted, not reduced.
+    """
+    _, c_new, _, p12_new, p22_new = kalman_update(m, c, p11, p12, p22, h1, e, q1, q2, r,
+                                                  p_max)
+    grown = p11 + q1  # the prediction step of kalman_update, for P11 alone
+    if grown <= p_max:
+        p11 = grown
+    elif p11 < p_max:
+        p11 = p_max
+    return (m, c_new, p11, p12_new, p22_new)
+
+
 class _Estimator:
     """Common state handling of the two estimator wrappers (no throttling, no rejection)."""
 

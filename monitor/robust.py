@@ -60,8 +60,10 @@ equations). Per sample, in this order:
    gets no process noise: the data then hardly tell mu from F_c, and noise on the
    regressor would drag mu towards 0; mu also returns to its prior over
    ``mu_reversion_length`` of such cutting, F_c taking the difference (the prediction at
-   that |F_n| unchanged). Negative estimates are rejected whole, as in the paper, and so
-   are estimates of F_c below fc_min (a tape that needs no force to cut is no tape).
+   that |F_n| unchanged). An update of the tracker to mu < 0 holds mu and lets F_c alone
+   learn (a Schmidt-Kalman "consider" update); any other estimate with mu < 0 or
+   mu > mu_max, or F_c below fc_min (a tape that needs no force to cut is no tape), is
+   rejected whole, as the paper rejects negative estimates.
 
 When a flagged anomaly ends (or turns into another kind), the tracker is re-anchored on the
 reference, which has not followed the anomaly; without that, a tracker that absorbed part
@@ -79,7 +81,7 @@ from __future__ import annotations
 import math
 
 from mlicut.monitor.conditions import Condition, Reason
-from mlicut.monitor.estimators import kalman_update
+from mlicut.monitor.estimators import kalman_update, kalman_update_holding_mu
 from mlicut.monitor.params import MonitorParams
 from mlicut.monitor.task_monitor import POSITION_LIMIT, MonitorOutput, TaskMonitor
 
@@ -635,6 +637,15 @@ class RobustTaskMonitor(TaskMonitor):
             q_mu = 0.0
         new = kalman_update(self._m, self._c, self._p11, self._p12, self._p22, fa, r,
                             q_mu, q_fc, rv, _P_MAX)
+        if new[0] < 0.0:
+            # F_c rising at a nearly constant |F_n| (the tape's engagement over its first
+            # mm, the seam's drift) can push mu below 0 against the noise on |F_n|.
+            # Rejecting the update froze the prediction while the resistance rose on: in
+            # independent set 4 (development seeds) mu reached 0 in 16 traces, and trace 164
+            # alone then read 4 false BUNCHING. Holding mu lets F_c follow. Not at mu_max:
+            # a pile-up pushes F_n up with F_t, and F_c must not absorb that (see below).
+            new = kalman_update_holding_mu(self._m, self._c, self._p11, self._p12,
+                                           self._p22, fa, r, q_mu, q_fc, rv, _P_MAX)
         ref = kalman_update(rm, rc, r11, r12, r22, fa, e_ref, k * q_mu, k * q_fc, rv, _P_MAX)
         if not observable:
             # The data say nothing about mu apart from F_c here: mu returns slowly to its
@@ -644,8 +655,10 @@ class RobustTaskMonitor(TaskMonitor):
             new = _revert(new, fa, a, p.mu0)
             ref = _revert(ref, fa, a, p.mu0)
         # Physical estimates only, 0 <= mu <= mu_max and F_c >= fc_min (NaN fails every
-        # comparison); anything else is rejected whole, estimate and covariance. (Written
-        # out, not as a helper: two calls were 0.15 us of the step.)
+        # comparison); anything else is rejected whole, estimate and covariance (the
+        # tracker's mu < 0 was held above; the reference's is rejected, so that it keeps
+        # to the material while the tracker follows). (Written out, not as a helper: two
+        # calls were 0.15 us of the step.)
         mu_max, fc_min = p.mu_max, p.fc_min
         if not (0.0 <= new[0] <= mu_max and new[1] >= fc_min):
             return self._out(_NORMAL, f_hat, r, slope, False, _NEGATIVE)

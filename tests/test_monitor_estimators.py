@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from mlicut.monitor import KalmanEstimator, MonitorParams, PaperRLS, TaskMonitor, paper_update
-from mlicut.monitor.estimators import kalman_update
+from mlicut.monitor.estimators import kalman_update, kalman_update_holding_mu
 
 
 def batch_ewls(h1, y, lam, x0, p0):
@@ -210,6 +210,36 @@ def test_kalman_update_equals_the_textbook_filter_and_batch_least_squares():
     np.testing.assert_allclose(state[:2], x, rtol=1e-9)
     np.testing.assert_allclose([state[2], state[3], state[4]], P[[0, 0, 1], [0, 1, 1]],
                                rtol=1e-7)
+
+
+def test_the_update_holding_mu_is_the_textbook_schmidt_kalman_filter():
+    # Oracle: the matrix Schmidt-Kalman (consider) filter written with numpy: the gain
+    # K = [0, (P- h)_2 / s] and the Joseph form, which holds for any gain. mu never moves
+    # and P11 only grows. A full gain, a lost cross term or a reduced P11 each miss by far
+    # more than the tolerance.
+    rng = np.random.default_rng(12)
+    n, r, x0 = 300, 0.04, np.array([0.3, 2.0])
+    f_n = 3.0 + np.sin(np.linspace(0.0, 9.0, n)) + rng.normal(0.0, 0.1, n)
+    y = 0.3 * f_n + 5.0 + rng.normal(0.0, 0.2, n)
+    q = np.array([1e-4, 1e-3])
+    state, x, P = (*x0, 0.5, -0.1, 3.0), x0.copy(), np.array([[0.5, -0.1], [-0.1, 3.0]])
+    for h1, yi in zip(np.abs(f_n), y, strict=True):
+        state = kalman_update_holding_mu(*state, h1, yi - (state[0] * h1 + state[1]), *q,
+                                         r, 1e9)
+        h = np.array([h1, 1.0])
+        P = P + np.diag(q)
+        k = np.array([0.0, (P @ h)[1] / (h @ P @ h + r)])
+        x = x + k * (yi - h @ x)
+        a = np.eye(2) - np.outer(k, h)
+        P = a @ P @ a.T + r * np.outer(k, k)
+    np.testing.assert_allclose(state[:2], x, rtol=1e-9)
+    np.testing.assert_allclose([state[2], state[3], state[4]], P[[0, 0, 1], [0, 1, 1]],
+                               rtol=1e-7)
+    assert state[0] == x0[0] and state[2] == pytest.approx(0.5 + n * q[0], rel=1e-12)
+    assert state[1] > x0[1] + 1.0  # F_c did learn
+    # The prediction cap applies to P11 as in the full update.
+    capped = kalman_update_holding_mu(0.3, 2.0, 4.9, 0.0, 1.0, 3.0, 1.0, 1.0, 0.0, r, 5.0)
+    assert capped[2] == 5.0
 
 
 bounded = st.floats(min_value=-100.0, max_value=100.0, allow_nan=False)

@@ -12,6 +12,8 @@ import math
 import numpy as np
 import pytest
 from mlicut.monitor import Condition, MonitorParams, Reason
+from mlicut.monitor import robust as robust_module
+from mlicut.monitor.estimators import kalman_update, kalman_update_holding_mu
 from mlicut.monitor.robust import RobustTaskMonitor, make_monitor
 from mlicut.monitor.task_monitor import TaskMonitor
 
@@ -555,11 +557,11 @@ def test_a_tension_cut_raises_nothing_until_it_tears_and_then_says_tearing() -> 
     assert set(conditions(run(robust(), tr))[torn]) == {Condition.NORMAL, Condition.SLIDING}
 
 
-def test_an_update_that_would_make_either_estimate_negative_is_rejected_whole() -> None:
+def test_an_update_that_would_make_f_c_negative_is_rejected_whole() -> None:
     """A material with no cutting resistance (F_c = 0) and mu = 0.3 under a nearly constant
     F_n: with mu held near its prior 0.56 the data ask for F̂_c < 0. Each such update is
-    rejected whole
-    (reason negative_estimate, both estimates kept), so neither estimate is ever negative."""
+    rejected whole (reason negative_estimate, both estimates kept), so neither estimate is
+    ever negative."""
     tr = trace(20.0, noise=0.2)
     tr["f_t"] = 0.3 * np.abs(tr["f_n"])
     outs = run(robust(), tr)
@@ -568,6 +570,41 @@ def test_an_update_that_would_make_either_estimate_negative_is_rejected_whole() 
     for prev, o in zip(outs[:-1], outs[1:], strict=True):
         if o.reason == Reason.NEGATIVE_ESTIMATE:
             assert (o.mu_hat, o.fc_hat) == (prev.mu_hat, prev.fc_hat)
+
+
+def test_an_update_that_would_make_mu_negative_holds_mu_and_lets_f_c_follow(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The seam's drift at its largest (F_c +1.4 N over 30 mm) while the force loop lets
+    F_n sag by 1 N: F_t rises as F_n falls, and the data ask for mu < 0. The tracker holds
+    mu (a consider update: same mu, F_c learns) and its prediction follows F_t to the end;
+    the reference's negative updates are still rejected whole. Rejecting the tracker's too
+    (the update holding mu replaced by the full one, as before) froze the prediction 1 N
+    below F_t (independent set 4, development trace 164: 4 false BUNCHING)."""
+    tr = trace(14.0, speed=0.003, fn=3.0, noise=0.1, seed=0)
+    ramp = np.clip((tr["s"] - 0.005) / 0.03, 0.0, 1.0)
+    tr["f_n"] = tr["f_n"] - 1.0 * ramp
+    tr["f_t"] = MU * np.abs(tr["f_n"]) + FC + 1.4 * ramp
+
+    def lag(outs: list) -> float:
+        return float(tr["f_t"][-1] - outs[-1].f_t_hat)
+
+    held = []
+
+    def holding(*args: float) -> tuple[float, ...]:
+        held.append(args[0])
+        return kalman_update_holding_mu(*args)
+
+    monkeypatch.setattr(robust_module, "kalman_update_holding_mu", holding)
+    mon = robust()
+    outs = run(mon, tr)
+    assert len(held) > 10
+    assert all(o.mu_hat >= 0.0 for o in outs) and mon.reference[0] >= 0.0
+    assert abs(lag(outs)) < 0.1
+    assert not conditions(outs).any()
+    monkeypatch.setattr(robust_module, "kalman_update_holding_mu", kalman_update)
+    frozen = run(robust(), tr)
+    assert lag(frozen) > 0.8
+    assert sum(o.reason is Reason.NEGATIVE_ESTIMATE for o in frozen) > 500
 
 
 @pytest.mark.parametrize(("fn", "kind"), [(0.7, Condition.SLIDING),

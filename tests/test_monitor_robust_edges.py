@@ -15,6 +15,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from mlicut.monitor import Condition, MonitorParams, Reason
+from mlicut.monitor.estimators import kalman_update, kalman_update_holding_mu
 from mlicut.monitor.robust import RobustTaskMonitor, make_monitor
 from mlicut.monitor.task_monitor import POSITION_LIMIT
 
@@ -335,14 +336,34 @@ def test_after_a_gap_longer_than_tau_the_noise_estimate_takes_the_new_difference
     assert mon.noise_sigma ** 2 == pytest.approx(min(0.5 * de ** 2, 25 * var), rel=1e-9)
 
 
-def test_an_update_making_mu_negative_is_rejected_and_reported_on_the_sample() -> None:
+def test_an_update_making_mu_negative_holds_mu_and_is_reported_on_the_sample() -> None:
     # (mu_min = 0: F_t = 1 N at F_n = 10 N is otherwise below any tape, a SLIDING reading.)
+    # F_t far below mu0 |F_n| + F_c: the full update asks for mu < 0, so the tracker takes
+    # the update holding mu (F_c alone learns); the reference's is rejected whole. With a
+    # prior ten times as unsure of F_c the held update takes F_c below fc_min, and the
+    # tracker's is rejected whole too.
+    p = MonitorParams()
+    rv = p.noise0 ** 2 + p.model_sigma ** 2
+    e = 1.0 - (p.mu0 * 10.0 + p.fc0)  # the residual, as the monitor computes it
+    full = kalman_update(p.mu0, p.fc0, p.p0_mu, 0.0, p.p0_fc, 10.0, e, 0.0, 0.0, rv, 100.0)
+    assert full[0] < 0.0
+    held = kalman_update_holding_mu(p.mu0, p.fc0, p.p0_mu, 0.0, p.p0_fc, 10.0, e, 0.0, 0.0,
+                                    rv, 100.0)
     mon = robust(run_in=0.0, breakaway_allowance=0.0, mu_min=0.0)
-    out = mon.step(0.01, 1.0, 10.0, 0.004, True, 0.0)  # F_t far below mu0 |F_n| + F_c
-    assert out.reason == Reason.NEGATIVE_ESTIMATE and out.updated is False
-    assert mon.estimate == (0.56, 4.0)
+    out = mon.step(0.01, 1.0, 10.0, 0.004, True, 0.0)
+    assert out.reason == Reason.UPDATED and out.updated is True
+    assert mon.estimate == held[:2] and mon.estimate[0] == p.mu0
+    assert mon.covariance == ((held[2], held[3]), (held[3], held[4]))
+    assert mon.reference == (p.mu0, p.fc0)
     assert out.f_t_hat == 0.56 * 10.0 + 4.0 and out.residual == 1.0 - out.f_t_hat
     assert math.isnan(out.slope) and out.condition == Condition.NORMAL
+    wide = kalman_update_holding_mu(p.mu0, p.fc0, p.p0_mu, 0.0, 10 * p.p0_fc, 10.0, e, 0.0,
+                                    0.0, rv, 100.0)
+    assert wide[1] < p.fc_min
+    mon = robust(run_in=0.0, breakaway_allowance=0.0, mu_min=0.0, p0_fc=10 * p.p0_fc)
+    out = mon.step(0.01, 1.0, 10.0, 0.004, True, 0.0)
+    assert out.reason == Reason.NEGATIVE_ESTIMATE and out.updated is False
+    assert mon.estimate == (0.56, 4.0)
 
 
 def test_a_small_cutting_force_is_physical() -> None:
