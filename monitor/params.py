@@ -182,8 +182,8 @@ class MonitorParams:
     noise0: float = param(0.1, unit="N", gt=0.0, hi=100.0)
     noise_tau: float = param(1.0, unit="s", gt=0.0, hi=3600.0)
     mu_reversion_length: float = param(0.05, unit="m", gt=0.0, hi=100.0)
-    relearn_length: float = param(0.02, unit="m", gt=0.0, hi=100.0)
-    relearn_ratio: float = param(4.0, unit="-", lo=0.0, hi=1e6)
+    relearn_length: float = param(0.01, unit="m", gt=0.0, hi=100.0)
+    relearn_ratio: float = param(10.0, unit="-", lo=0.0, hi=1e6)
     sensor_period: float = param(0.01, unit="s", lo=1e-4, hi=10.0)
     # >= 1: a sample is not stale before it is due.
     stale_periods: float = param(1.5, unit="-", lo=1.0, hi=1000.0)

@@ -467,7 +467,7 @@ class RobustTaskMonitor(TaskMonitor):
         tension cut, learned on 0.1 mm of tape as the material (F̂_t 2.4 N against 4.7),
         read the next 40 s as BUNCHING, four false alarms; the reference, as young,
         had learned it too, so re-anchoring could not help. A real anomaly on an estimate
-        learned on more than a quarter of its length is never relearned."""
+        learned on more than 1/relearn_ratio of its length is never relearned."""
         p = self._rp
         prior = (p.mu0, p.fc0, p.p0_mu, 0.0, p.p0_fc)
         self._m, self._c, self._p11, self._p12, self._p22 = prior

@@ -1110,10 +1110,10 @@ def _relearns_by_the_rule(outs: list, s: np.ndarray) -> list[int]:
     return due
 
 
-def test_an_estimate_learned_on_a_loss_relearns_once_it_has_refused_four_times_as_much():
+def test_an_estimate_learned_on_a_loss_relearns_once_it_has_refused_ten_times_as_much():
     """Set 4's trace 153 by hand: the estimate learns the first 1.5 s of a loss (F_t 3 N
     against the tape's 8 N) as the material, so the tape after reads BUNCHING. Once the
-    tape refused passes relearn_length and relearn_ratio (4) times the tape learned from,
+    tape refused passes relearn_length and relearn_ratio (10) times the tape learned from,
     both filters restart from the prior and learn the tape: NORMAL to the end, on exactly
     the sample the rule gives. Without the rule (relearn_length 100 m) it reads BUNCHING to
     the end."""
@@ -1140,11 +1140,11 @@ def test_an_estimate_learned_on_a_loss_relearns_once_it_has_refused_four_times_a
 
 
 def test_a_real_anomaly_on_an_estimate_learned_on_more_is_not_relearned():
-    """A 4 N bunching over 40 mm after 60 mm of normal cut: refused 40 mm < 4 x 60 mm, so
-    it stays flagged to its end and is not learned. The same bunching 5 mm into a cut is
-    relearned after 20 mm of it (the rule's cost): its end then reads SLIDING until the
-    refused tape passes four times the 20 mm learned of the bunching, and the tape is
-    relearned; both on exactly the samples the rule gives."""
+    """A 4 N bunching over 40 mm after 60 mm of normal cut: refused 40 mm < 10 x 60 mm, so
+    it stays flagged to its end and is not learned. The same bunching 5 mm into a cut,
+    after 3 mm learned, is relearned 28.5 mm into it (the rule's cost): its last 11.5 mm
+    are learned, its end then reads SLIDING for 23 s, until the refused tape passes ten
+    times that, and the tape is relearned; both on exactly the samples the rule gives."""
     tr = trace(24.0, speed=0.005, fn=3.0, noise=0.05)
     tr["f_t"] = tr["f_t"] + np.where((tr["t"] >= 12.0) & (tr["t"] < 20.0), 4.0, 0.0)
     outs = run(robust(), tr)
