@@ -263,9 +263,6 @@ class RobustTaskMonitor(TaskMonitor):
         if s is None:
             # No position given: the robot's own odometry, the speed integrated.
             s = (0.0 if math.isnan(s_last) else s_last) + speed * dt
-        ds = s - s_last  # fresh tape only: NaN (first sample) and a retreat count as none
-        if not ds > 0.0:
-            ds = 0.0
         self._s_last = s
         moving = speed >= p.slow_motion_threshold
         # The rest and the restart are timed from the position, a sample is judged moving or
@@ -313,7 +310,13 @@ class RobustTaskMonitor(TaskMonitor):
             self._run_in_end = s + p.run_in
         if self._first_contact < p.persistence:
             self._first_contact += 1
+        front = self._front
         at_front = self._at_front(s, moving)
+        # Fresh tape is the front's advance (none at the first contact): a blade chattering
+        # at its front by less than a back-off counted each forward stroke again, so a
+        # review's lock-in under +-0.12 mm stick-slip relearned after 14.6 mm of tape, not
+        # 20, and the filters' process noise per metre was inflated the same way.
+        ds = self._front - front if front > _NEG_INF else 0.0
         sigma = self._sigma(fa)
         if not at_front or self._front < self._run_in_end:
             # Re-travelling the cut slot meets friction only, F_t below the prediction; the

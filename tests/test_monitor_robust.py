@@ -1091,12 +1091,14 @@ def _learned_on_a_loss(loss_s: float, duration: float) -> dict[str, np.ndarray]:
 
 
 def _relearns_by_the_rule(outs: list, s: np.ndarray) -> list[int]:
-    """The samples on which the documented rule relearns, recounted from the outputs: ds
-    summed over learned samples (`updated`) and over refused ones (an anomaly reading, or
-    the relearning sample itself) since the first contact or the last relearn; relearn
-    where refused > relearn_length and > relearn_ratio x learned."""
+    """The samples on which the documented rule relearns, recounted from the outputs: the
+    front's advance (fresh tape; every sample here is in contact and the blade moves
+    forward whenever it advances) summed over learned samples (`updated`) and over refused
+    ones (an anomaly reading, or the relearning sample itself) since the first contact or
+    the last relearn; relearn where refused > relearn_length and > relearn_ratio x
+    learned."""
     p = MonitorParams()
-    ds = np.maximum(np.diff(s, prepend=0.0), 0.0)
+    ds = np.diff(np.maximum.accumulate(s), prepend=s[0])
     learned = refused = 0.0
     due = []
     for k, o in enumerate(outs):
@@ -1161,3 +1163,25 @@ def test_a_real_anomaly_on_an_estimate_learned_on_more_is_not_relearned():
     assert (cond[(early["t"] > 9.5) & (early["t"] < early["t"][relearned[1]])]
             == Condition.SLIDING).all()
     assert not cond[relearned[1] + 200:].any()
+
+
+def test_fresh_tape_is_the_front_s_advance_not_each_forward_stroke_of_a_chatter() -> None:
+    """A 4 N bunching from 2 s (1 mm learned) during which the blade stick-slips at its
+    front (net 1 mm/s, +-0.12 mm at 5 Hz: each retreat shallower than a back-off). The
+    refused tape is the front's advance, so the relearning comes on exactly the sample the
+    rule gives with the front's advance, ~10 mm into the bunching. Counting each forward
+    stroke (the review's finding, older code) relearned after about half that."""
+    rng = np.random.default_rng(0)
+    t = np.arange(1, 2501) * DT
+    s = 0.001 * t + np.where(t >= 2.0, 0.00012 * np.sin(2 * np.pi * 5 * (t - 2.0)), 0.0)
+    v = np.gradient(s, DT)
+    fn = 3.0 + 0.05 * np.sin(2 * np.pi * t / 5) + rng.normal(0, 0.05, t.size)
+    ft = MU * fn + FC + np.where(t >= 2.0, 4.0, 0.0) + rng.normal(0, 0.05, t.size)
+    mon = robust()
+    outs = [mon.step(float(t[i]), float(ft[i]), float(fn[i]), float(v[i]), True, float(s[i]))
+            for i in range(t.size)]
+    relearned = [k for k, o in enumerate(outs) if o.reason is Reason.RELEARNED]
+    assert relearned and relearned[:1] == _relearns_by_the_rule(outs, s)[:1]
+    front = np.maximum.accumulate(s)
+    into = front[relearned[0]] - front[int(round(2.0 / DT)) - 1]
+    assert 0.009 < into < 0.012
