@@ -178,6 +178,23 @@ def test_kalman_covariance_capped_without_excitation():
     assert np.all(np.linalg.eigvalsh(est.P) > 0.0)
 
 
+def _numpy_joseph_filter(x0: np.ndarray, P: np.ndarray, h1: np.ndarray, y: np.ndarray,
+                         q: np.ndarray, r: float, *, hold_mu: bool) -> tuple:
+    """The random-walk Kalman filter on matrices (numpy), Joseph form (valid for any gain):
+    the optimal gain, or with hold_mu the Schmidt-Kalman gain [0, (P- h)_2 / s]."""
+    x = x0.copy()
+    for hk, yk in zip(h1, y, strict=True):
+        h = np.array([hk, 1.0])
+        P = P + np.diag(q)
+        k = P @ h / (h @ P @ h + r)
+        if hold_mu:
+            k[0] = 0.0
+        x = x + k * (yk - h @ x)
+        a = np.eye(2) - np.outer(k, h)
+        P = a @ P @ a.T + r * np.outer(k, k)
+    return x, P
+
+
 def test_kalman_update_equals_the_textbook_filter_and_batch_least_squares():
     # Two oracles for the three-entry covariance update P- - (P- h)(P- h)^T / s: with Q = 0
     # the filter is batch least squares with the prior as information; with Q > 0 it is
@@ -198,15 +215,10 @@ def test_kalman_update_equals_the_textbook_filter_and_batch_least_squares():
                                np.linalg.inv(info)[[0, 0, 1], [0, 1, 1]], rtol=1e-9)
 
     q = np.array([1e-4, 1e-3])
-    state, x, P = (*x0, p0, 0.0, p0), x0.copy(), p0 * np.eye(2)
+    state = (*x0, p0, 0.0, p0)
     for h1, yi in zip(H[:, 0], y, strict=True):
         state = kalman_update(*state, h1, yi - (state[0] * h1 + state[1]), *q, r, 1e9)
-        h = np.array([h1, 1.0])
-        P = P + np.diag(q)
-        k = P @ h / (h @ P @ h + r)
-        x = x + k * (yi - h @ x)
-        a = np.eye(2) - np.outer(k, h)
-        P = a @ P @ a.T + r * np.outer(k, k)
+    x, P = _numpy_joseph_filter(x0, p0 * np.eye(2), H[:, 0], y, q, r, hold_mu=False)
     np.testing.assert_allclose(state[:2], x, rtol=1e-9)
     np.testing.assert_allclose([state[2], state[3], state[4]], P[[0, 0, 1], [0, 1, 1]],
                                rtol=1e-7)
@@ -222,16 +234,12 @@ def test_the_update_holding_mu_is_the_textbook_schmidt_kalman_filter():
     f_n = 3.0 + np.sin(np.linspace(0.0, 9.0, n)) + rng.normal(0.0, 0.1, n)
     y = 0.3 * f_n + 5.0 + rng.normal(0.0, 0.2, n)
     q = np.array([1e-4, 1e-3])
-    state, x, P = (*x0, 0.5, -0.1, 3.0), x0.copy(), np.array([[0.5, -0.1], [-0.1, 3.0]])
+    state = (*x0, 0.5, -0.1, 3.0)
     for h1, yi in zip(np.abs(f_n), y, strict=True):
         state = kalman_update_holding_mu(*state, h1, yi - (state[0] * h1 + state[1]), *q,
                                          r, 1e9)
-        h = np.array([h1, 1.0])
-        P = P + np.diag(q)
-        k = np.array([0.0, (P @ h)[1] / (h @ P @ h + r)])
-        x = x + k * (yi - h @ x)
-        a = np.eye(2) - np.outer(k, h)
-        P = a @ P @ a.T + r * np.outer(k, k)
+    x, P = _numpy_joseph_filter(x0, np.array([[0.5, -0.1], [-0.1, 3.0]]), np.abs(f_n), y,
+                                q, r, hold_mu=True)
     np.testing.assert_allclose(state[:2], x, rtol=1e-9)
     np.testing.assert_allclose([state[2], state[3], state[4]], P[[0, 0, 1], [0, 1, 1]],
                                rtol=1e-7)
