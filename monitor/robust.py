@@ -643,10 +643,11 @@ class RobustTaskMonitor(TaskMonitor):
         if new[0] < 0.0:
             # F_c rising at a nearly constant |F_n| (the tape's engagement over its first
             # mm, the seam's drift) can push mu below 0 against the noise on |F_n|.
-            # Rejecting the update froze the prediction while the resistance rose on: in
-            # independent set 4 (development seeds) mu reached 0 in 16 traces, and trace 164
-            # alone then read 4 false BUNCHING. Holding mu lets F_c follow. Not at mu_max:
-            # a pile-up pushes F_n up with F_t, and F_c must not absorb that (see below).
+            # Rejecting the update froze the prediction while the resistance rose on: the
+            # full update asks for mu < 0 in 130 of independent set 4's 300 development
+            # traces, and trace 164 alone then read 4 false BUNCHING. Holding mu lets F_c
+            # follow. Not at mu_max: a pile-up pushes F_n up with F_t, and F_c must not
+            # absorb that (see below).
             new = kalman_update_holding_mu(self._m, self._c, self._p11, self._p12,
                                            self._p22, fa, r, q_mu, q_fc, rv, _P_MAX)
         ref = kalman_update(rm, rc, r11, r12, r22, fa, e_ref, k * q_mu, k * q_fc, rv, _P_MAX)
