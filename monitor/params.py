@@ -106,6 +106,9 @@ class MonitorParams:
         run_in: the first stretch of the seam after the first contact (m): the blade
             engages the tape (it chatters in place before it breaks through), so nothing
             is learned and only a residual above the full allowance is judged.
+        settle_length: after a flagged anomaly ends (or turns into another kind), this
+            much fresh tape is judged but not learned from (m): the tape recovering from
+            a tear, a pile-up flattening, still reads normal within the bound.
         release_time: a SLIDING or TEARING reading within this of a BUNCHING reading, while
             a BUNCHING is pending, is the release of a stall (stick-slip), not a slip of
             the tape: it holds the pending count (s).
@@ -177,6 +180,7 @@ class MonitorParams:
     run_in: float = param(0.001, unit="m", lo=0.0, hi=10.0)
     resistance_contact: float = param(1.5, unit="N", lo=0.0, hi=1000.0)
     release_time: float = param(0.5, unit="s", lo=0.0, hi=3600.0)
+    settle_length: float = param(0.001, unit="m", lo=0.0, hi=10.0)
     p0_mu: float = param(0.1, unit="-", gt=0.0, hi=100.0)
     p0_fc: float = param(4.0, unit="N^2", gt=0.0, hi=1e6)
     noise0: float = param(0.1, unit="N", gt=0.0, hi=100.0)

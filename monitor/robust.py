@@ -56,8 +56,9 @@ equations). Per sample, in this order:
 7. NORMAL: the tracker and the reference update (random-walk Kalman filters whose process
    noise is proportional to the length of fresh tape cut since the last update: the
    material varies along the seam, not with time), unless the breakaway is still settling
-   (``settling``). While |F_n| hardly varies (the paper's observability test fails) mu
-   gets no process noise: the data then hardly tell mu from F_c, and noise on the
+   or the blade is within settle_length of where a flagged anomaly ended (``settling``).
+   While |F_n| hardly varies (the paper's observability test fails) mu gets no process
+   noise: the data then hardly tell mu from F_c, and noise on the
    regressor would drag mu towards 0; mu also returns to its prior over
    ``mu_reversion_length`` of such cutting, F_c taking the difference (the prediction at
    that |F_n| unchanged). An update of the tracker to mu < 0 holds mu and lets F_c alone
@@ -143,7 +144,7 @@ class RobustTaskMonitor(TaskMonitor):
         "_front", "_pending", "_count", "_s_last", "_rejoin", "_flagged", "_bound",
         "_run_in_end", "_t_bunching", "_first_contact", "_model_var", "_track_t", "_track_s",
         "_track_head", "_s_restart", "_ft_ring", "_ft_head", "_advance_run", "_s_rest",
-        "_creep", "_learned", "_refused",
+        "_creep", "_learned", "_refused", "_settle_until",
     )
 
     def reinitialize(self) -> None:
@@ -177,6 +178,7 @@ class RobustTaskMonitor(TaskMonitor):
         self._t_bunching = _NEG_INF  # time of the last BUNCHING reading
         self._learned = 0.0  # m of fresh tape the estimate has learned from
         self._refused = 0.0  # m of fresh tape refused as anomalous since then
+        self._settle_until = _NEG_INF  # m: nothing learned before, after an anomaly's end
 
     def _apply_params(self, p: MonitorParams) -> None:
         super()._apply_params(p)
@@ -366,7 +368,12 @@ class RobustTaskMonitor(TaskMonitor):
         if self._flagged and found is not self._flagged:
             # A flagged anomaly ended (or turned into another kind): the tracker may have
             # absorbed part of its onset before the flag, so judge again from the reference.
+            # And learn nothing for settle_length: the tail of a tear (F_t climbing back
+            # to the tape's level) reads normal within the bound, and learned it set F̂_c
+            # to its floor, the cut after then reading BUNCHING (independent set 4, seeds
+            # 11000-11299: 10 of its 54 false alarms went with 1 mm).
             self._reanchor()
+            self._settle_until = s + p.settle_length
             m, c = self._m, self._c
             f_hat = m * fa + c
             r = f_t - f_hat
@@ -380,7 +387,7 @@ class RobustTaskMonitor(TaskMonitor):
                 return self._relearn(f_hat, r, slope)
             return self._judge(found, f_hat, r, slope, _ANOMALY,
                                r > p.sigma_k * sigma)
-        if allowance > 0.1 * sigma:
+        if allowance > 0.1 * sigma or s < self._settle_until:
             self._e_prev = _NAN
             return self._out(_NORMAL, f_hat, r, slope, False, _SETTLING)
         self._learn_noise(f_t - m * fa, dt)

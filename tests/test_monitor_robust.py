@@ -1185,3 +1185,28 @@ def test_fresh_tape_is_the_front_s_advance_not_each_forward_stroke_of_a_chatter(
     front = np.maximum.accumulate(s)
     into = front[relearned[0]] - front[int(round(2.0 / DT)) - 1]
     assert 0.009 < into < 0.012
+
+
+def test_the_tail_of_a_loss_from_the_first_contact_is_not_learned() -> None:
+    """A slip from the first contact (F_t at 15 % of the tape's) whose end climbs back to
+    the tape over 0.5 s, under force control with usable F_n variation. The estimate is
+    still the prior's, so the climb re-enters the wide bound early and the flag ends there;
+    settle_length (1 mm) keeps the rest of the climb out of the filters, and the cut after
+    reads NORMAL. Learning it (settle_length 0) took F̂_c down, and the cut after read
+    BUNCHING until a relearning (independent set 4, seeds 11000-11299, trace 11270)."""
+    tr = trace(12.0, speed=0.003, fn=3.0, noise=0.1, seed=0)
+    tr["f_n"] = tr["f_n"] + 0.6 * np.sin(2 * np.pi * tr["t"] / 3.0)
+    t = tr["t"]
+    end = 2.2  # s; the slip runs from 0.2 s, inside the run-in
+    level = np.where((t >= 0.2) & (t < end), 0.15, 1.0)
+    climb = (t >= end) & (t < end + 0.5)
+    level = np.where(climb, 0.15 + 0.85 * (t - end) / 0.5, level)
+    tr["f_t"] = (MU * np.abs(tr["f_n"]) + FC) * level
+    after = t >= end + 0.5
+    outs = run(robust(), tr)
+    cond = conditions(outs)
+    assert (cond[(t > 0.5) & (t < end)] == Condition.SLIDING).mean() > 0.8  # flagged
+    assert not cond[after].any()
+    assert not any(o.reason is Reason.RELEARNED for o in outs)
+    learned = conditions(run(robust(settle_length=0.0), tr))
+    assert (learned[after] == Condition.BUNCHING).sum() > 50

@@ -267,11 +267,14 @@ def test_a_copy_keeps_its_own_sensor_health() -> None:
             b.step_sensor(t, t, k, 5.5, 3.0, 0.1 * k, 0.004, True)
 
 
-def test_when_a_flagged_anomaly_ends_the_sample_is_judged_on_the_reference() -> None:
+@pytest.mark.parametrize("settle", [0.0, 0.001])
+def test_when_a_flagged_anomaly_ends_the_sample_is_judged_on_the_reference(
+        settle: float) -> None:
     """The first normal sample after a flagged anomaly is predicted from the reference
-    (re-anchored before it is judged); with persistence 1 the tally has run out on it, so
-    the next sample is learned."""
-    mon = robust(run_in=0.0, persistence=1)
+    (re-anchored before it is judged); with persistence 1 the tally has run out on it.
+    Nothing is learned (reason settling) until the blade is settle_length past where the
+    anomaly ended; the first sample there is learned (with 0, the very next one)."""
+    mon = robust(run_in=0.0, persistence=1, settle_length=settle)
     rng = np.random.default_rng(2)
     k = 0
     for k in range(1, 1500):  # a long normal cut: tracker and reference drift apart
@@ -287,8 +290,15 @@ def test_when_a_flagged_anomaly_ends_the_sample_is_judged_on_the_reference() -> 
     out = mon.step(0.01 * (j + 1), 0.4 * fn + 4.5, fn, 0.004, True, 4e-5 * (j + 1))
     assert out.f_t_hat == rm * abs(fn) + rc  # re-anchored before it was judged
     assert out.condition == Condition.NORMAL and mon.estimate == (rm, rc)
-    out = mon.step(0.01 * (j + 2), 0.4 * fn + 4.5, fn, 0.004, True, 4e-5 * (j + 2))
-    assert out.condition == Condition.NORMAL and out.reason == Reason.UPDATED
+    end = 4e-5 * (j + 1)
+    reasons = []
+    for i in range(j + 2, j + 60):
+        out = mon.step(0.01 * i, 0.4 * fn + 4.5, fn, 0.004, True, 4e-5 * i)
+        assert out.condition == Condition.NORMAL
+        reasons.append((4e-5 * i < end + settle, out.reason))
+    assert all(r == Reason.SETTLING for inside, r in reasons if inside)
+    assert all(r == Reason.UPDATED for inside, r in reasons if not inside)
+    assert sum(inside for inside, _ in reasons) == (24 if settle else 0)
 
 
 def test_after_contact_is_lost_and_regained_the_first_sample_is_learned() -> None:
