@@ -71,14 +71,15 @@ class MonitorParams:
             rest, decaying with breakaway_tau; also the allowance of a stalled blade (N).
         breakaway_tau: time constant of the breakaway allowance (s).
         fc_min: the least cutting force F_c an estimate of the robust detector may hold
-            (N); an update below it is rejected whole, as a negative one is. Below the
-            domain's weakest tape (F_c 2 N, drifting by up to 0.7 N) with a margin: a
-            tear at the start of a cut, F_t near 0 N in contact, was otherwise learned
-            as the material (independent set 4).
+            (N); an update below it is rejected whole, as a negative one is. The
+            domain's weakest tape as a sensor may read it: F_c 2 N, drifting by up to
+            0.7 N, under a bias of up to 0.2 N (2 - 0.7 - 0.2 = 1.1 N; session 14, was
+            1.0). A tear at the start of a cut, F_t near 0 N in contact, was otherwise
+            learned as the material (independent set 4).
         mu_min: the least kinetic friction coefficient of any tape (-): with fc_min, a
             cutting force F_t below fc_min + mu_min |F_n| (by more than sigma_k times the
-            sensor noise) is a loss of cutting force, whatever the estimate. Below the
-            domain's least mu_k (0.25, drifting by up to 0.1) with a margin, as fc_min.
+            sensor noise) is a loss of cutting force, whatever the estimate. The domain's
+            least mu_k (0.25) less its largest drift (0.1): 0.15 (session 14, was 0.1).
         mu_max: the most kinetic friction coefficient any tape has (-): an update of either
             filter to a larger mu is rejected whole, as a negative one is. Above the
             domain's largest mu_k (0.9, drifting by up to 0.1) with a margin: a pile-up
@@ -168,8 +169,8 @@ class MonitorParams:
     breakaway_allowance: float = param(3.0, unit="N", lo=0.0, hi=1000.0)
     breakaway_tau: float = param(0.1, unit="s", gt=0.0, hi=3600.0)
     breakaway_length: float = param(0.0004, unit="m", gt=0.0, hi=10.0)
-    fc_min: float = param(1.0, unit="N", lo=0.0, hi=1000.0)
-    mu_min: float = param(0.1, unit="-", lo=0.0, hi=10.0)
+    fc_min: float = param(1.1, unit="N", lo=0.0, hi=1000.0)
+    mu_min: float = param(0.15, unit="-", lo=0.0, hi=10.0)
     mu_max: float = param(1.2, unit="-", lo=0.0, hi=100.0)
     loss_fraction: float = param(0.4, unit="-", lo=0.0, hi=1.0)
     drift_mu: float = param(0.003, unit="1/m", lo=0.0, hi=1e3)

@@ -118,3 +118,13 @@ def test_from_toml_syntax_error_and_missing_file(tmp_path):
         MonitorParams.from_toml(f)
     with pytest.raises(InputError, match="cannot read"):
         MonitorParams.from_toml(tmp_path / "absent.toml")
+
+
+def test_the_tape_floor_is_the_domain_s_weakest_tape_as_a_sensor_reads_it() -> None:
+    # fc_min and mu_min are derived from the domain (README, item 7): its least F_c less
+    # its largest drift and the largest sensor bias, its least mu_k less its largest drift.
+    # A domain widened without the floor (or the floor moved without the domain) fails here.
+    from mlicut import domain
+    p = MonitorParams()
+    assert p.fc_min == pytest.approx(domain.FC_RANGE[0] - domain.FC_DRIFT[1] - domain.BIAS[1])
+    assert p.mu_min == pytest.approx(domain.MU_RANGE[0] - domain.MU_DRIFT[1])

@@ -377,9 +377,10 @@ def test_an_update_making_mu_negative_holds_mu_and_is_reported_on_the_sample() -
 
 
 def test_a_small_cutting_force_is_physical() -> None:
-    mon = robust(run_in=0.0, breakaway_allowance=0.0, fc0=1.0)  # fc_min exactly
-    out = mon.step(0.01, 0.56 * 2.0 + 1.0, 2.0, 0.004, True, 0.0)
-    assert out.reason == Reason.UPDATED and mon.estimate == (0.56, 1.0)
+    fc_min = MonitorParams().fc_min
+    mon = robust(run_in=0.0, breakaway_allowance=0.0, fc0=fc_min)  # fc_min exactly
+    out = mon.step(0.01, 0.56 * 2.0 + fc_min, 2.0, 0.004, True, 0.0)
+    assert out.reason == Reason.UPDATED and mon.estimate == (0.56, fc_min)
 
 
 def _first_update(**kw: float) -> tuple[RobustTaskMonitor, object]:
@@ -422,21 +423,26 @@ def test_a_pile_up_that_raises_f_n_with_f_t_is_not_absorbed_into_mu() -> None:
     """Independent set 5, trace 197: F_n rose with F_t through a pile-up, so mu |F_n| + F_c
     followed it with mu -> 1.8 (the reference's 2.1) and it was never flagged. Here F_n
     climbs 3 -> 4.5 N over 8 s while F_t climbs by 0.9 N per N of it plus 2 N: the
-    estimates stay <= mu_max (1.2) and the pile-up is flagged; with mu_max 100 the
-    tracker's mu passes 1.2 (to 1.4) and nothing is flagged."""
+    estimates stay <= mu_max (1.2) and the pile-up is flagged, with fc_min or without it
+    (0); with mu_max 100 and fc_min 0 the tracker's mu passes 1.2 (to 1.4) and nothing is
+    flagged. (With mu_max 100 alone the F_c floor rejects the absorption as well.)"""
     t = np.arange(1, 1601) * 0.01
     ramp = np.clip((t - 6.0) / 8.0, 0.0, 1.0)
     f_n = 3.0 + 0.05 * np.sin(2 * np.pi * t / 3.0) + 1.5 * ramp
     f_t = 0.4 * f_n + 4.0 + (0.9 - 0.4) * 1.5 * ramp + 2.0 * ramp
     rng = np.random.default_rng(3)
     f_t = f_t + rng.normal(0.0, 0.05, t.size)
-    for mu_max, flagged in ((1.2, True), (100.0, False)):
-        mon = robust(mu_max=mu_max)
+    fc_min = MonitorParams().fc_min
+    for mu_max, floor, flagged in ((1.2, fc_min, True), (1.2, 0.0, True),
+                                   (100.0, 0.0, False), (100.0, fc_min, True)):
+        mon = robust(mu_max=mu_max, fc_min=floor)
         outs = [mon.step(float(a), float(b), float(c), 0.005, True, 0.005 * float(a))
                 for a, b, c in zip(t, f_t, f_n, strict=True)]
         mus = [o.mu_hat for o in outs]
-        assert (max(mus) <= 1.2) is flagged
-        assert (mon.reference[0] <= 1.2) is flagged
+        if mu_max == 1.2:
+            assert max(mus) <= 1.2 and mon.reference[0] <= 1.2
+        elif floor == 0.0:
+            assert max(mus) > 1.2 and mon.reference[0] > 1.2
         assert any(o.condition == Condition.BUNCHING for o in outs) is flagged
 
 
