@@ -228,7 +228,7 @@ def test_a_force_below_any_tape_is_a_loss_even_for_an_estimate_still_at_its_prio
         sigma: float) -> None:
     """A slip right after the run-in, before anything is learned: the prior is wide, so the
     normalized bound cannot flag it, and without the floor the estimate learns the slip as
-    the material. F_t = 0.4 N at |F_n| = 3 N is below fc_min + mu_min |F_n| = 1.3 N:
+    the material. F_t = 0.4 N at |F_n| = 3 N is below fc_min + mu_min |F_n| = 1.55 N:
     SLIDING, and nothing learned. Oracle: with the floor test alone removed the same slip
     is not flagged."""
     tr = trace(12.0, noise=sigma, seed=5)
@@ -1083,7 +1083,7 @@ def test_a_stall_whose_force_keeps_climbing_is_bunching_within_the_rest_allowanc
 
 def _learned_on_a_loss(loss_s: float, duration: float) -> dict[str, np.ndarray]:
     """A cut at 5 mm/s into a tape that takes 8 N at F_n = 3 N, whose first `loss_s` s
-    are a loss (F_t 3 N: above the floor, 1.3 N, and learnable above fc_min, so the young
+    are a loss (F_t 3 N: above the floor, 1.55 N, and learnable above fc_min, so the young
     estimate learns it as the material)."""
     tr = trace(duration, speed=0.005, fn=3.0, noise=0.05)
     tr["f_t"] = np.where(tr["t"] < loss_s, 3.0, tr["f_t"] + 2.5)
