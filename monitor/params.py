@@ -109,7 +109,7 @@ class MonitorParams:
             is learned and only a residual above the full allowance is judged.
         settle_length: after a flagged anomaly ends (or turns into another kind), this
             much fresh tape is judged but not learned from (m): the tape recovering from
-            a tear, a pile-up flattening, still reads normal within the bound.
+            a tear still reads normal within the bound.
         release_time: a SLIDING or TEARING reading within this of a BUNCHING reading, while
             a BUNCHING is pending, is the release of a stall (stick-slip), not a slip of
             the tape: it holds the pending count (s).
