@@ -374,6 +374,9 @@ def test_an_update_making_mu_negative_holds_mu_and_is_reported_on_the_sample() -
     out = mon.step(0.01, 1.0, 10.0, 0.004, True, 0.0)
     assert out.reason == Reason.NEGATIVE_ESTIMATE and out.updated is False
     assert mon.estimate == (0.56, 4.0)
+    # The rejected sample still reports what it judged.
+    assert out.f_t_hat == 0.56 * 10.0 + 4.0 and out.residual == 1.0 - out.f_t_hat
+    assert math.isnan(out.slope) and out.condition == Condition.NORMAL
 
 
 def test_a_small_cutting_force_is_physical() -> None:
